@@ -1,0 +1,35 @@
+"""Instrument-side commands of the ``rheo`` CLI: ``serve``, ``sim ...`` and ``bench ...``.
+
+They are attached to the ``rheo`` group by ``protocols.launcher`` (the one place outside
+instrument/ that imports it), so that drivers and protocols stay usable against real hardware.
+"""
+
+from __future__ import annotations
+
+import click
+
+
+@click.group()
+def sim() -> None:
+    """Run one physics engine of the emulator on its own."""
+
+
+@click.group()
+def bench() -> None:
+    """Benchmarks of the emulator's engines (print figures, never assert them)."""
+
+
+def register(group: click.Group) -> None:
+    """Attach the instrument commands to ``group``."""
+    from instrument.server.cli import serve
+
+    group.add_command(serve)
+    try:
+        from instrument.dem.cli import bench_dem, sim_dem
+    except ImportError:  # DEM engine not built yet
+        pass
+    else:
+        sim.add_command(sim_dem, "dem")
+        bench.add_command(bench_dem, "dem")
+    group.add_command(sim)
+    group.add_command(bench)

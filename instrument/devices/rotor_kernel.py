@@ -1,0 +1,199 @@
+"""The rheometer's control-loop kernel: rotor, motor, speed controller, encoder, liquid coupling.
+
+One call advances the instrument by a whole number of control periods in compiled code. Per
+control period dt (assumptions, all parameters in the scene):
+
+- Motor: CSS applies the torque setpoint, quantised to the torque resolution; CSR applies the
+  output of a PI speed controller acting on the *measured* speed (conditional integration as
+  anti-windup, output clamped to the torque range). White noise of the scene's amplitude is
+  added to the applied torque. Motor off applies nothing.
+- Rotor: I dOmega/dt = M_motor - M_liquid - c_b Omega - a_r sin(theta), with the liquid's
+  instantaneous part g Omega and the bearing's c_b Omega taken implicitly (backward Euler), the
+  liquid's memory torque held over a liquid period; theta by the trapezoidal rule.
+- Liquid: advanced exactly (modal exponential update) once per liquid period with the mean
+  rotor speed over that period: see instrument.physics.liquid.
+- Encoder: the angle is quantised to the encoder resolution; the measured speed is the
+  quantised angle's difference over the speed window, as an optical-encoder instrument does.
+- Overspeed: a measured |Omega| above the maximum switches the motor off (event bit).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# float state indices
+S_THETA = 0
+S_OMEGA = 1
+S_INTEGRAL = 2
+S_TORQUE = 3
+S_THETA_Q = 4
+S_OMEGA_MEAS = 5
+S_CUM_TORQUE = 6
+S_MEMORY = 7
+S_OMEGA_SUM = 8
+S_TRACE_TORQUE = 9
+S_TRACE_THETA0 = 10
+N_FSTATE = 11
+
+# integer state indices
+I_STEP = 0
+I_MOTOR = 1
+I_MODE = 2
+I_EVENTS = 3
+I_SATURATED = 4
+I_LIQ_COUNT = 5
+I_TRACE_COUNT = 6
+I_POINT_COUNT = 7
+I_POINT_POS = 8
+I_POINT_FILL = 9
+N_ISTATE = 10
+
+# parameter indices
+P_INERTIA = 0
+P_FRICTION = 1
+P_RIPPLE = 2
+P_TORQUE_MAX = 3
+P_TORQUE_RES = 4
+P_TORQUE_NOISE = 5
+P_SPEED_MAX = 6
+P_ENCODER_RES = 7
+P_KP = 8
+P_KI = 9
+P_TORQUE_SET = 10
+P_SPEED_SET = 11
+P_DT = 12
+P_LIQ_STEPS = 13
+P_TRACE_STEPS = 14
+P_POINT_STEPS = 15
+N_PARAMS = 16
+
+MODE_CSS = 0
+MODE_CSR = 1
+
+EVENT_OVERSPEED = 1
+EVENT_TORQUE_LIMIT = 2
+
+TRACE_COLUMNS = ("t_s", "torque_n_m", "speed_rad_s", "angle_rad")
+
+
+@njit(cache=True)
+def _quantise(value: float, step: float) -> float:
+    if step > 0.0:
+        return np.floor(value / step + 0.5) * step
+    return value
+
+
+@njit(cache=True)
+def advance_control_steps(
+    n_steps: int,
+    fstate: np.ndarray,
+    istate: np.ndarray,
+    params: np.ndarray,
+    speed_ring: np.ndarray,
+    point_ring: np.ndarray,
+    amplitudes: np.ndarray,
+    decay: np.ndarray,
+    drive: np.ndarray,
+    beta: np.ndarray,
+    wall_conductance: float,
+    rng: np.random.Generator,
+    trace_out: np.ndarray,
+) -> int:
+    """Advance ``n_steps`` control periods in place; return the number of trace rows written.
+
+    ``speed_ring`` holds the last quantised angles (its length is the speed window in steps);
+    ``point_ring`` rows are (time, cumulative torque integral, quantised angle) every
+    ``P_POINT_STEPS`` steps, for averaging over a measuring point.
+    """
+    dt = params[P_DT]
+    inertia = params[P_INERTIA]
+    liq_steps = int(params[P_LIQ_STEPS])
+    trace_steps = int(params[P_TRACE_STEPS])
+    point_steps = int(params[P_POINT_STEPS])
+    window = speed_ring.shape[0]
+    n_point = point_ring.shape[0]
+    n_trace = 0
+    implicit = inertia + dt * (wall_conductance + params[P_FRICTION])
+    for _ in range(n_steps):
+        step = istate[I_STEP]
+        # motor torque
+        torque = 0.0
+        if istate[I_MOTOR] == 1:
+            if istate[I_MODE] == MODE_CSS:
+                torque = _quantise(params[P_TORQUE_SET], params[P_TORQUE_RES])
+            else:
+                error = params[P_SPEED_SET] - fstate[S_OMEGA_MEAS]
+                trial = params[P_KP] * error + fstate[S_INTEGRAL]
+                tmax = params[P_TORQUE_MAX]
+                if trial > tmax or trial < -tmax:
+                    torque = tmax if trial > 0.0 else -tmax
+                    if istate[I_SATURATED] == 0:
+                        istate[I_EVENTS] |= EVENT_TORQUE_LIMIT
+                        istate[I_SATURATED] = 1
+                else:
+                    fstate[S_INTEGRAL] += params[P_KI] * error * dt
+                    torque = _quantise(trial, params[P_TORQUE_RES])
+                    istate[I_SATURATED] = 0
+            if params[P_TORQUE_NOISE] > 0.0:
+                torque += params[P_TORQUE_NOISE] * rng.standard_normal()
+        fstate[S_TORQUE] = torque
+        # rotor
+        omega = fstate[S_OMEGA]
+        theta = fstate[S_THETA]
+        ripple = params[P_RIPPLE] * np.sin(theta)
+        omega_new = (inertia * omega + dt * (torque - ripple + fstate[S_MEMORY])) / implicit
+        theta_new = theta + 0.5 * (omega + omega_new) * dt
+        fstate[S_OMEGA] = omega_new
+        fstate[S_THETA] = theta_new
+        fstate[S_CUM_TORQUE] += torque * dt
+        fstate[S_TRACE_TORQUE] += torque * dt
+        # liquid, once per liquid period, with the period's mean speed
+        fstate[S_OMEGA_SUM] += omega_new
+        istate[I_LIQ_COUNT] += 1
+        if istate[I_LIQ_COUNT] >= liq_steps:
+            mean_omega = fstate[S_OMEGA_SUM] / istate[I_LIQ_COUNT]
+            memory = 0.0
+            for k in range(amplitudes.shape[0]):
+                amplitudes[k] = decay[k] * amplitudes[k] + drive[k] * mean_omega
+                memory += beta[k] * amplitudes[k]
+            fstate[S_MEMORY] = memory
+            fstate[S_OMEGA_SUM] = 0.0
+            istate[I_LIQ_COUNT] = 0
+        # encoder
+        theta_q = _quantise(theta_new, params[P_ENCODER_RES])
+        slot = (step + 1) % window
+        old = speed_ring[slot]
+        speed_ring[slot] = theta_q
+        fstate[S_OMEGA_MEAS] = (theta_q - old) / (window * dt)
+        fstate[S_THETA_Q] = theta_q
+        istate[I_STEP] = step + 1
+        t_now = (step + 1) * dt
+        if istate[I_MOTOR] == 1 and abs(fstate[S_OMEGA_MEAS]) > params[P_SPEED_MAX]:
+            istate[I_MOTOR] = 0
+            fstate[S_INTEGRAL] = 0.0
+            istate[I_EVENTS] |= EVENT_OVERSPEED
+        # measuring-point ring
+        istate[I_POINT_COUNT] += 1
+        if istate[I_POINT_COUNT] >= point_steps:
+            pos = (istate[I_POINT_POS] + 1) % n_point
+            point_ring[pos, 0] = t_now
+            point_ring[pos, 1] = fstate[S_CUM_TORQUE]
+            point_ring[pos, 2] = theta_q
+            istate[I_POINT_POS] = pos
+            if istate[I_POINT_FILL] < n_point:
+                istate[I_POINT_FILL] += 1
+            istate[I_POINT_COUNT] = 0
+        # trace
+        istate[I_TRACE_COUNT] += 1
+        if istate[I_TRACE_COUNT] >= trace_steps:
+            period = trace_steps * dt
+            trace_out[n_trace, 0] = t_now
+            trace_out[n_trace, 1] = fstate[S_TRACE_TORQUE] / period
+            trace_out[n_trace, 2] = (theta_q - fstate[S_TRACE_THETA0]) / period
+            trace_out[n_trace, 3] = theta_q
+            n_trace += 1
+            fstate[S_TRACE_TORQUE] = 0.0
+            fstate[S_TRACE_THETA0] = theta_q
+            istate[I_TRACE_COUNT] = 0
+    return n_trace
