@@ -227,7 +227,9 @@ def _validate_raft(raft: Any, raw: dict[str, Any], source: str) -> Any:
         from instrument.dem.config import dem_config_from_section
 
         return dem_config_from_section(raft, raw["geometry"], raw["liquid"], source)
-    raise ConfigError(source, "raft.model", model, "the 'bingham' raft model is not built yet")
+    from instrument.physics.raft_config import bingham_config_from_section
+
+    return bingham_config_from_section(raft, raw["liquid"], source)
 
 
 def parse_scene(text: str, source: str) -> Scene:

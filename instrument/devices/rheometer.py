@@ -65,6 +65,9 @@ class Rheometer:
         self._decay, self._drive = liquid.step_coefficients(liq_steps * dt)
         self._beta = np.ascontiguousarray(liquid.coupling_beta, dtype=np.float64)
         self._wall_conductance = float(liquid.wall_conductance_n_m_s)
+        self._surface_matrix = np.zeros((0, self._beta.shape[0]))
+        self._raft_drive = np.zeros((self._beta.shape[0], 0))
+        self._raft_arrays = rk.empty_raft_arrays()
         self._params = np.zeros(rk.N_PARAMS)
         pr = self._params
         pr[rk.P_INERTIA] = inertia
@@ -209,7 +212,8 @@ class Rheometer:
         n = rk.advance_control_steps(
             n_steps, self._fstate, self._istate, self._params, self._speed_ring,
             self._point_ring, self._amplitudes, self._decay, self._drive, self._beta,
-            self._wall_conductance, self._rng, trace,
+            self._wall_conductance, self._rng, trace, self._surface_matrix, self._raft_drive,
+            self._raft_arrays,
         )
         if not (np.all(np.isfinite(self._fstate)) and np.all(np.isfinite(self._amplitudes))):
             self._fstate, self._istate, self._amplitudes = backup

@@ -1,0 +1,153 @@
+"""Constitutive (Bingham) raft: a yield-stress surface material across both gaps.
+
+Model (assumptions):
+
+- The raft is a 2-D material on the free surface, tau = tau_0 + eta_s gamma_dot above the yield
+  stress tau_0 and rigid below it (tau in N/m, the stress integrated over the raft's
+  thickness; eta_s in N s/m). Surface shear rate gamma_dot = r |d omega / d r|.
+- Flow is azimuthal and steady on the raft's own time scale: its inertia (areal density
+  ~0.07 kg/m^2) relaxes in microseconds against its viscosity, so the raft is solved
+  quasi-statically at every raft update, not integrated in time.
+- No slip at the roughened walls: omega = Omega at the measuring cylinder, 0 at the fixed walls.
+- Torque balance of the ring between r and r + dr: the torque T(r) carried through the circle of
+  radius r (stress tau = T / (2 pi r^2), so it falls as 1/r^2 where the liquid does not pull)
+  changes by what the liquid exerts on the ring's underside:
+  dT = -G (omega_raft - omega_liquid), with G the liquid's surface conductance (N m s).
+- There is no regularisation of the yield: unyielded zones are exactly rigid. The problem for
+  one gap is solved by shooting on the wall torque T_0 (the end angular velocity is monotone in
+  T_0, so a bracketing root finder converges unconditionally). Where a plug forms it is
+  attached to the fixed wall. The stick of the whole raft at Omega = 0 is handled by the rotor
+  (Karnopp): below the static yield torque the cylinder does not move.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+SUBSTEPS = 8
+"""Midpoint sub-steps per half cell in the march (resolves where yielding stops)."""
+
+
+def march_tables(faces_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Precomputed geometry of a march across one gap.
+
+    ``faces_m`` runs from the moving wall to the fixed wall (n + 1 faces, n bins). Returns the
+    bin centres and, per segment (wall to first centre, centre to centre, last centre to wall)
+    and midpoint sub-step, 1 / (2 pi r^2) (1/m^2) and |dr| / r (dimensionless).
+    """
+    faces = np.asarray(faces_m, dtype=np.float64)
+    centres = 0.5 * (faces[1:] + faces[:-1])
+    ends = np.concatenate([[faces[0]], centres, [faces[-1]]])
+    k = (np.arange(SUBSTEPS) + 0.5) / SUBSTEPS
+    r_mid = ends[:-1, None] + k[None, :] * (ends[1:] - ends[:-1])[:, None]
+    inv_area = 1.0 / (2.0 * np.pi * r_mid**2)
+    len_over_r = (np.abs(ends[1:] - ends[:-1]) / SUBSTEPS)[:, None] / r_mid
+    return centres, np.ascontiguousarray(inv_area), np.ascontiguousarray(len_over_r)
+
+
+@njit(cache=True)
+def _march(
+    torque0: float, omega_wall: float, inv_area: np.ndarray, len_over_r: np.ndarray,
+    tau0: float, eta_s: float, conductance: np.ndarray, omega_liquid: np.ndarray,
+    omega_out: np.ndarray,
+) -> float:
+    """March from the moving wall to the fixed wall; return omega at the fixed wall.
+
+    Per segment the stress tau = T / (2 pi r^2) at sub-step midpoints gives the shear rate
+    (|tau| - tau_0) / eta_s where it yields, and d omega = -rate dr / r. At each bin centre the
+    torque carried on loses what the bin gives to the liquid, G (omega - omega_liquid).
+    ``omega_out`` receives the raft's angular velocity at the n bin centres.
+    """
+    n = conductance.shape[0]
+    torque = torque0
+    omega = omega_wall
+    inv_eta = 1.0 / eta_s
+    for j in range(n + 1):
+        for k in range(SUBSTEPS):
+            tau = torque * inv_area[j, k]
+            excess = abs(tau) - tau0
+            if excess > 0.0:
+                omega -= math.copysign(excess * inv_eta * len_over_r[j, k], tau)
+        if j < n:
+            omega_out[j] = omega
+            torque -= conductance[j] * (omega - omega_liquid[j])
+    return omega
+
+
+@njit(cache=True)
+def solve_gap(
+    omega_wall: float, inv_area: np.ndarray, len_over_r: np.ndarray, tau0: float,
+    eta_s: float, conductance: np.ndarray, omega_liquid: np.ndarray, omega_out: np.ndarray,
+    guess_n_m: float, info: np.ndarray, rel_tol: float = 1e-10,
+) -> float:
+    """Wall torque (N m) that the raft in one gap exerts against a wall turning at omega_wall.
+
+    Shooting on the torque at the moving wall until the raft meets the fixed wall at rest: the
+    end speed is monotone in the torque, so a bracket is grown from ``guess_n_m`` and closed by
+    the Illinois variant of regula falsi (robust like bisection, superlinear near the root).
+    ``omega_out`` receives the raft's angular velocity profile; ``info[0]`` the sensitivity
+    dT/dOmega (N m s) from the first bracket, ``info[1]`` the number of marches.
+    """
+    scale = abs(tau0 / inv_area[0, 0]) + abs(eta_s * omega_wall / inv_area[0, 0])
+    for j in range(conductance.shape[0]):
+        scale += conductance[j] * (abs(omega_wall) + abs(omega_liquid[j]))
+    scale = max(scale, 1e-30)
+    step = max(1e-3 * abs(guess_n_m), 1e-6 * scale)
+    calls = 1
+    low = guess_n_m
+    f_low = _march(low, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance,
+                   omega_liquid, omega_out)
+    high, f_high = low, f_low
+    if f_low > 0.0:  # torque too small: grow upward
+        while f_high > 0.0:
+            low, f_low = high, f_high
+            high = low + step
+            step *= 4.0
+            f_high = _march(high, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance,
+                            omega_liquid, omega_out)
+            calls += 1
+    else:
+        while f_low <= 0.0:
+            high, f_high = low, f_low
+            low = high - step
+            step *= 4.0
+            f_low = _march(low, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance,
+                           omega_liquid, omega_out)
+            calls += 1
+    # sensitivity from the expansion bracket (a finite difference over ~1e-3 of the torque;
+    # the final bracket is too narrow for one)
+    slope = (f_high - f_low) / (high - low) if high > low else 0.0
+    side = 0
+    root = high
+    for _ in range(200):
+        root = (low * f_high - high * f_low) / (f_high - f_low)
+        if not (low < root < high):
+            root = 0.5 * (low + high)
+        f_root = _march(root, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance,
+                        omega_liquid, omega_out)
+        calls += 1
+        if f_root > 0.0:
+            low, f_low = root, f_root
+            if side == -1:
+                f_high *= 0.5
+            side = -1
+        else:
+            high, f_high = root, f_root
+            if side == 1:
+                f_low *= 0.5
+            side = 1
+        if high - low <= rel_tol * scale or f_root == 0.0:
+            break
+    _march(root, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance, omega_liquid,
+           omega_out)
+    info[0] = -1.0 / slope if slope < 0.0 else 0.0
+    info[1] = calls + 1
+    return root
+
+
+def uniform_faces(r_moving_m: float, r_fixed_m: float, n_bins: int) -> np.ndarray:
+    """Uniform bin faces across a gap, from the moving wall to the fixed wall."""
+    return np.linspace(r_moving_m, r_fixed_m, n_bins + 1)

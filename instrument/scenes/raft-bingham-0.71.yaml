@@ -1,0 +1,23 @@
+# The paper's cell with a constitutive (Bingham) raft at phi = 0.71: the cheap raft model for
+# rheometry without the camera. SI units; unlisted keys take the defaults of instrument/scene.py.
+name: raft-bingham-0.71
+description: >-
+  Double-gap Couette cell of the paper carrying a Bingham raft at surface fraction 0.71:
+  surface viscosity from the paper's law eta_s/(sigma t_c) = 1.22 phi_c (phi_c - phi)^(-2 phi_c),
+  phi_c = 0.82; yield stress tau_0/sigma = 0.002 (an assumption within the range of fig. 3c).
+seed: 0
+geometry:
+  cylinder_radius_m: 0.030        # paper
+  inner_gap_m: 0.0045             # paper
+  outer_gap_m: 0.0045             # paper
+  immersion_depth_m: 0.010        # paper
+liquid:
+  density_kg_m3: 1050.0           # REFERENCE
+  viscosity_pa_s: 1.8e-3          # REFERENCE
+  surface_tension_n_m: 0.034      # chi: sigma = chi cos(80 deg) = 5.9 mN/m (paper)
+raft:
+  model: bingham
+  phi: 0.71                        # paper
+  particle_diameter_m: 140.0e-6   # paper
+  contact_angle_deg: 80.0         # paper
+  yield_stress_over_sigma: 0.002     # assumption (docs/raft-bingham.md)
