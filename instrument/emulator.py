@@ -8,6 +8,7 @@ error queue.
 
 from __future__ import annotations
 
+from functools import cache
 from importlib import metadata
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from instrument.physics.liquid import DoubleGapGeometry, LiquidFlow, LiquidGridS
 from instrument.scene import Scene, builtin_scene_names, load_scene
 
 
+@cache
 def project_version() -> str:
     """Installed version of this project (or 'dev' when run from a source tree)."""
     try:

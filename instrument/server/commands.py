@@ -1,0 +1,146 @@
+"""The command set as data, and the pure dispatcher ``handle``.
+
+``COMMANDS`` lists every header the control endpoint understands: the core of PROTOCOL.md
+(``core=True``, spellings and meanings fixed) and the project's extensions. ``handle`` turns one
+request line into one reply without touching any socket: decode and size check, split, look the
+header up in every accepted spelling, parse and range-check the argument, then run the handler.
+Any failure answers ``ERR <code>,"<message>"`` and queues the same entry; nothing is changed
+before everything has been validated, and an unexpected exception becomes -200.
+"""
+
+from __future__ import annotations
+
+from instrument.errors import EXECUTION_ERROR, UNDEFINED_HEADER, InstrumentError
+from instrument.server import handlers as h
+from instrument.server.clock import MODES, RATE_MAX, Clock
+from instrument.server.interface import EmulatorLike
+from instrument.server.parse import decode_request, show, spellings, split_request
+from instrument.server.reply import Reply, error_reply
+from instrument.server.spec import Arg, Command, Context, fixed
+from instrument.server.state import ServerState
+
+BOOLEAN = {"ON": "ON", "OFF": "OFF", "1": "ON", "0": "OFF"}
+AVERAGING_MAX_S = 600.0
+SEED_MAX = 2**63 - 1
+
+COMMANDS: tuple[Command, ...] = (
+    # core (PROTOCOL.md)
+    Command("*IDN?", h.identity, "identity", core=True, reply="<maker>,<model>,<serial>,<version>"),
+    Command("*RST", h.reset, "motor off, setpoints 0, mode CSS; scene, time, clock stay",
+            core=True),
+    Command("*CLS", h.clear_status, "clear the error queue", core=True),
+    Command("SYSTem:ERRor?", h.next_error, "pop the oldest error", core=True,
+            reply='<code>,"<message>"'),
+    Command("SYSTem:TIME?", h.sim_time, "sim time since the scene was loaded", core=True,
+            reply="s"),
+    Command("SYSTem:CLOCk", h.set_clock, "clock mode", core=True,
+            arg=Arg("choice", "clock mode", choices={m: m for m in MODES})),
+    Command("SYSTem:CLOCk?", h.clock_mode, "clock mode", core=True, reply="LOCKSTEP|REALTIME"),
+    Command("SYSTem:CLOCk:RATE", h.set_rate, "REALTIME speed factor", core=True,
+            arg=Arg("float", "clock rate (sim s per wall s)", "",
+                    fixed(0.0, RATE_MAX, low_open=True))),
+    Command("SYSTem:CLOCk:RATE?", h.clock_rate, "REALTIME speed factor", core=True, reply="k"),
+    Command("SYSTem:ADVance", h.advance, "advance sim time (LOCKSTEP only)", core=True,
+            arg=Arg("float", "time step", "s", fixed(0.0, h.ADVANCE_MAX_S, low_open=True))),
+    Command("SCENE?", h.scene_name, "name of the loaded scene", core=True, reply="name"),
+    Command("SCENE:LOAD", h.load_scene, "load a built-in scene or a scene file; time to 0",
+            core=True, arg=Arg("text", "a built-in scene name or a path to a scene file")),
+    Command("MOTor", h.set_motor, "motor power", core=True,
+            arg=Arg("choice", "motor power", choices=BOOLEAN)),
+    Command("MOTor?", h.motor, "motor power", core=True, reply="ON|OFF"),
+    Command("MODE", h.set_mode, "control mode", core=True,
+            arg=Arg("choice", "control mode", choices={"CSS": "CSS", "CSR": "CSR"})),
+    Command("MODE?", h.mode, "control mode", core=True, reply="CSS|CSR"),
+    Command("TORQue", h.set_torque, "torque setpoint (CSS)", core=True,
+            arg=Arg("float", "torque setpoint", "N·m", h.torque_bounds)),
+    Command("TORQue?", h.torque_setpoint, "torque setpoint", core=True, reply="N·m"),
+    Command("SPEed", h.set_speed, "speed setpoint (CSR)", core=True,
+            arg=Arg("float", "speed setpoint", "rad/s", h.speed_bounds)),
+    Command("SPEed?", h.speed_setpoint, "speed setpoint", core=True, reply="rad/s"),
+    Command("MEASure:TORQue?", h.measured_torque, "torque the motor applies", core=True,
+            reply="N·m"),
+    Command("MEASure:SPEed?", h.measured_speed, "measured angular velocity", core=True,
+            reply="rad/s"),
+    Command("MEASure:ANGLe?", h.measured_angle, "accumulated deflection angle", core=True,
+            reply="rad"),
+    # extensions
+    Command("MEASure?", h.measurement, "one measuring point, averaged over MEAS:AVER",
+            reply="t_s,torque_n_m,speed_rad_s,angle_rad"),
+    Command("MEASure:AVERage", h.set_averaging, "averaging time of a measuring point",
+            arg=Arg("float", "averaging time (0 = latest sample)", "s",
+                    fixed(0.0, AVERAGING_MAX_S))),
+    Command("MEASure:AVERage?", h.averaging, "averaging time of a measuring point", reply="s"),
+    Command("TRACe:DATA?", h.trace_data, "trace samples since the last read (removed)",
+            arg=Arg("int", "most rows to return", "", fixed(1, SEED_MAX), optional=True),
+            reply="binary float64 (n, 4)"),
+    Command("TRACe:COUNt?", h.trace_count, "trace samples waiting", reply="n"),
+    Command("TRACe:PERiod", h.set_trace_period, "trace and stream sample period",
+            arg=Arg("float", "sample period", "s", h.trace_period_bounds)),
+    Command("TRACe:PERiod?", h.trace_period, "trace and stream sample period", reply="s"),
+    Command("TRACe:CLEar", h.trace_clear, "drop the waiting trace samples"),
+    Command("SCENE:LIST?", h.scene_list, "built-in scene names", reply="name,name,..."),
+    Command("SCENE:YAML?", h.scene_yaml, "the loaded scene as YAML text", reply="YAML text"),
+    Command("SYSTem:SEED", h.set_seed, "re-seed the noise generators now",
+            arg=Arg("int", "seed", "", fixed(0, SEED_MAX))),
+    Command("SYSTem:SEED?", h.seed, "seed of the noise generators", reply="integer"),
+    Command("LIMit:TORQue?", h.torque_limit, "largest torque setpoint", reply="N·m"),
+    Command("LIMit:SPEed?", h.speed_limit, "largest speed setpoint", reply="rad/s"),
+    Command("SYSTem:ERRor:COUNt?", h.error_count, "errors queued", reply="n"),
+    Command("SYSTem:VERSion?", h.software_versions, "software versions",
+            reply="project=...,numpy=...,numba=...,pyzmq=...,python=..."),
+)
+
+
+def _index(commands: tuple[Command, ...]) -> dict[str, Command]:
+    """Every accepted spelling -> its command; two commands may not share one."""
+    table: dict[str, Command] = {}
+    for command in commands:
+        for spelling in spellings(command.header):
+            if spelling in table:
+                raise ValueError(f"{spelling} is claimed by {table[spelling].header} and "
+                                 f"{command.header}")
+            table[spelling] = command
+    return table
+
+
+LOOKUP = _index(COMMANDS)
+
+
+def find(header: str) -> Command:
+    """The command for an upper-case header, or -113 with a hint at the right form."""
+    command = LOOKUP.get(header)
+    if command is not None:
+        return command
+    toggled = header[:-1] if header.endswith("?") else header + "?"
+    other = LOOKUP.get(toggled)
+    if other is not None and header.endswith("?"):
+        hint = f": {other.header} has no query form (drop the ?)"
+    elif other is not None:
+        hint = f": {other.header} is a query only (add ?)"
+    else:
+        hint = "; see docs/protocol.md for the command set, e.g. *IDN?"
+    raise InstrumentError(UNDEFINED_HEADER, f"undefined header {show(header)}{hint}")
+
+
+def handle(emulator: EmulatorLike, clock: Clock, line: str | bytes, state: ServerState) -> Reply:
+    """Answer one request; errors become ``ERR`` replies and error-queue entries."""
+    ctx = Context(emulator, clock, state)
+    name = "request"
+    try:
+        request = split_request(decode_request(line))
+        command = find(request.header)
+        name = command.name
+        value = command.argument(request.argument, ctx)
+        return command.handler(ctx, value)
+    except InstrumentError as err:
+        code, message = err.code, err.message
+    except Exception as exc:  # a handler bug must not kill the server
+        code = EXECUTION_ERROR
+        message = f"{name}: unexpected {type(exc).__name__}: {exc}"
+    return reject(state, code, message)
+
+
+def reject(state: ServerState, code: int, message: str) -> Reply:
+    """Queue an error found outside the dispatcher (a multi-frame request) and answer it."""
+    state.errors.push(code, message)
+    return error_reply(code, message)
