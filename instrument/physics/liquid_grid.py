@@ -11,6 +11,11 @@ matrix of face conductances (N m s: torque per unit jump of w) and b the conduct
 faces that belong to the moving cylinder. The torque of the liquid on the cylinder is the sum
 of the fluxes across those faces, T = g_tot Omega - b.w.
 
+The top side may be a free surface (no flux) or a raft-covered surface ("raft"): each top face
+is then a wall whose angular velocity omega_raft_j is an input (one raft bin per top cell),
+coupled through the half-cell conductance G_j, so that M dw/dt = -L w + b Omega + P G omega_raft
+(P: the top cells' columns of the identity; L includes the G_j on their diagonal).
+
 Conductances are chosen exact for the two one-dimensional limits: radially, the Couette profile
 w = A + B / r^2 (G = 4 pi eta dz / (1/r_a^2 - 1/r_b^2)); axially, a linear profile in z over a
 ring (G = eta pi (r_e^4 - r_w^4) / (2 dz)). Both reduce to the textbook two-point fluxes
@@ -28,8 +33,8 @@ from numbers import Real
 import numpy as np
 import scipy.sparse as sp
 
-#: Boundary conditions of a domain side.
-FIXED, MOVING, FREE = "fixed", "moving", "free"
+#: Boundary conditions of a domain side ("raft": a wall moving with the raft, z_max only).
+FIXED, MOVING, FREE, RAFT = "fixed", "moving", "free", "raft"
 #: Labels of moving-wall faces, named for the side of the cylinder that they belong to.
 PART_INNER_SIDE, PART_OUTER_SIDE, PART_BOTTOM, PART_TOP = (
     "inner_side",
@@ -241,6 +246,14 @@ class FvSystem:
     wall_parts: np.ndarray  # label of each moving-wall face (PART_*)
     top_cells: np.ndarray  # unknowns touching the free surface, by increasing r
     top_face_moment_m3: np.ndarray  # integral of r over the top face area: torque per traction
+    surface: str = FREE  # condition of the top side: FREE or RAFT
+    fixed_cells: np.ndarray = field(default_factory=lambda: np.array([], dtype=np.int64))
+    fixed_conductance_n_m_s: np.ndarray = field(default_factory=lambda: np.array([]))
+    fixed_sides: np.ndarray = field(default_factory=lambda: np.array([], dtype=str))
+    raft_cells: np.ndarray = field(default_factory=lambda: np.array([], dtype=np.int64))
+    raft_columns: np.ndarray = field(default_factory=lambda: np.array([], dtype=np.int64))
+    raft_conductance_n_m_s: np.ndarray = field(default_factory=lambda: np.array([]))
+    raft_gap_bins: dict[str, np.ndarray] = field(default_factory=dict)  # bins per gap, by r
     drive_n_m_s: np.ndarray = field(init=False)  # b
     total_wall_conductance_n_m_s: float = field(init=False)  # g_tot
 
@@ -266,6 +279,21 @@ class FvSystem:
     def z_centres_m(self) -> np.ndarray:
         """Axial cell centres, m."""
         return 0.5 * (self.z_faces_m[1:] + self.z_faces_m[:-1])
+
+    @property
+    def n_raft_bins(self) -> int:
+        """Number of raft-coupled top faces (0 for a free surface)."""
+        return int(self.raft_cells.size)
+
+    def fixed_wall_vector(self) -> np.ndarray:
+        """Fixed-wall conductance of each unknown (N m s): fixed-wall torque = this . w."""
+        n = self.n_unknowns
+        return np.bincount(self.fixed_cells, weights=self.fixed_conductance_n_m_s, minlength=n)
+
+    def raft_input_vector(self, omega_raft_rad_s: np.ndarray) -> np.ndarray:
+        """Torque source of the raft faces per unknown (N m): G_j omega_raft_j in the top cells."""
+        weights = self.raft_conductance_n_m_s * omega_raft_rad_s
+        return np.bincount(self.raft_cells, weights=weights, minlength=self.n_unknowns)
 
     def wall_torque_per_speed(self, w_per_speed: np.ndarray) -> dict[str, float]:
         """Torque per speed (N m s) on each moving-wall part for a field w / Omega."""
@@ -293,9 +321,16 @@ def assemble(
     """Assemble M, L, b for a tensor grid with moving solid cells and moving internal walls.
 
     solid: bool (n_r, n_z), cells occupied by the moving cylinder. sides: boundary condition
-    ("fixed", "moving" or "free") of the domain sides "r_min", "r_max", "z_min", "z_max".
+    ("fixed", "moving" or "free") of the domain sides "r_min", "r_max", "z_min", "z_max";
+    "z_max" may also be "raft" (a wall moving with a raft, one input per fluid top face).
     internal_walls: zero-thickness moving walls on radial faces, with fluid on both sides.
+    Fixed-wall faces are recorded (labelled by side) so that their torque can be read out.
     """
+    if sides["z_max"] not in (FIXED, MOVING, FREE, RAFT):
+        raise ValueError(f"unknown condition {sides['z_max']!r} for side z_max")
+    for side in ("r_min", "r_max", "z_min"):
+        if sides[side] not in (FIXED, MOVING, FREE):
+            raise ValueError(f"unknown condition {sides[side]!r} for side {side}")
     eta, rho = viscosity_pa_s, density_kg_m3
     rf, zf = np.asarray(r_faces_m, float), np.asarray(z_faces_m, float)
     n_r, n_z = rf.size - 1, zf.size - 1
@@ -319,6 +354,9 @@ def assemble(
     w_cells: list[np.ndarray] = []
     w_cond: list[np.ndarray] = []
     w_part: list[np.ndarray] = []
+    f_cells: list[np.ndarray] = []
+    f_cond: list[np.ndarray] = []
+    f_side: list[np.ndarray] = []
 
     def couple(a: np.ndarray, b: np.ndarray, g: np.ndarray) -> None:
         rows.extend((a, b))
@@ -333,6 +371,12 @@ def assemble(
             w_cells.append(cells)
             w_cond.append(g)
             w_part.append(np.full(cells.size, part))
+
+    def fixed(cells: np.ndarray, g: np.ndarray, side: str) -> None:
+        np.add.at(diag, cells, g)
+        f_cells.append(cells)
+        f_cond.append(g)
+        f_side.append(np.full(cells.size, side))
 
     # interior radial faces i = 1..n_r-1 between columns i-1 and i
     for i in range(1, n_r):
@@ -361,7 +405,10 @@ def assemble(
         sel = fluid[i_cell]
         ra, rb = sorted((rc[i_cell], rf[face]))
         g = _radial_conductance(ra, rb, dz, eta)
-        wall(index[i_cell, sel], g[sel], kind == MOVING, part)
+        if kind == MOVING:
+            wall(index[i_cell, sel], g[sel], True, part)
+        else:
+            fixed(index[i_cell, sel], g[sel], side)
     # interior axial faces j = 1..n_z-1 between rows j-1 and j
     for j in range(1, n_z):
         low, high = fluid[:, j - 1], fluid[:, j]
@@ -372,6 +419,8 @@ def assemble(
         wall(index[lw, j - 1], (eta * quart / (zf[j] - zc[j - 1]))[lw], True, PART_BOTTOM)
         hw = high & ~low
         wall(index[hw, j], (eta * quart / (zc[j] - zf[j]))[hw], True, PART_TOP)
+    raft_cols = np.array([], dtype=np.int64)
+    raft_g = np.array([])
     for j_cell, side, face, part in (
         (0, "z_min", 0, PART_TOP),
         (n_z - 1, "z_max", n_z, PART_BOTTOM),
@@ -380,8 +429,15 @@ def assemble(
         if kind == FREE:
             continue
         sel = fluid[:, j_cell]
-        g = eta * quart / abs(zf[face] - zc[j_cell])
-        wall(index[sel, j_cell], g[sel], kind == MOVING, part)
+        g = eta * quart / abs(zf[face] - zc[j_cell])  # half-cell: exact for a linear profile
+        if kind == MOVING:
+            wall(index[sel, j_cell], g[sel], True, part)
+        elif kind == RAFT:
+            raft_cols = np.flatnonzero(sel)
+            raft_g = g[sel]
+            np.add.at(diag, index[sel, j_cell], raft_g)
+        else:
+            fixed(index[sel, j_cell], g[sel], side)
 
     n = diag.size
     rows.append(np.arange(n))
@@ -392,9 +448,14 @@ def assemble(
     )
     stiffness.sum_duplicates()
 
-    top_cols = np.flatnonzero(fluid[:, n_z - 1]) if sides["z_max"] == FREE else np.array([], int)
+    top_open = sides["z_max"] in (FREE, RAFT)
+    top_cols = np.flatnonzero(fluid[:, n_z - 1]) if top_open else np.array([], int)
     top_moment = 2.0 * math.pi / 3.0 * (rf[top_cols + 1] ** 3 - rf[top_cols] ** 3)
     empty_i = np.array([], dtype=np.int64)
+
+    def joined(parts: list[np.ndarray], empty: np.ndarray) -> np.ndarray:
+        return np.concatenate(parts) if parts else empty
+
     return FvSystem(
         r_faces_m=rf,
         z_faces_m=zf,
@@ -409,6 +470,13 @@ def assemble(
         wall_parts=np.concatenate(w_part) if w_part else np.array([], dtype=str),
         top_cells=index[top_cols, n_z - 1],
         top_face_moment_m3=top_moment,
+        surface=RAFT if sides["z_max"] == RAFT else FREE,
+        fixed_cells=joined(f_cells, empty_i),
+        fixed_conductance_n_m_s=joined(f_cond, np.array([])),
+        fixed_sides=joined(f_side, np.array([], dtype=str)),
+        raft_cells=index[raft_cols, n_z - 1],
+        raft_columns=raft_cols,
+        raft_conductance_n_m_s=raft_g,
     )
 
 
@@ -417,8 +485,15 @@ def double_gap_system(
     grid: LiquidGridSpec,
     density_kg_m3: float,
     viscosity_pa_s: float,
+    surface: str = FREE,
 ) -> FvSystem:
-    """Mesh and assemble the double-gap cell: fixed inner wall, cup side and bottom."""
+    """Mesh and assemble the double-gap cell: fixed inner wall, cup side and bottom.
+
+    surface: "free" (stress-free top) or "raft" (each liquid top face moves with a raft bin;
+    the bins of each gap are listed in ``raft_gap_bins["inner"]`` / ``["outer"]``, by r).
+    """
+    if surface not in (FREE, RAFT):
+        raise ValueError(f"surface must be 'free' or 'raft', got {surface!r}")
     gw, ge = grid.wall_grading, grid.edge_grading
     r_a, r_ci = geometry.inner_wall_radius_m, geometry.cylinder_inner_radius_m
     r_co, r_b = geometry.cylinder_outer_radius_m, geometry.cup_radius_m
@@ -443,8 +518,15 @@ def double_gap_system(
         solid[i0 : i0 + grid.cells_wall, grid.cells_bottom :] = True
     else:
         walls.append(InternalWall(i0, grid.cells_bottom, n_z))
-    sides = {"r_min": FIXED, "r_max": FIXED, "z_min": FIXED, "z_max": FREE}
-    return assemble(r_faces, z_faces, solid, sides, density_kg_m3, viscosity_pa_s, walls)
+    sides = {"r_min": FIXED, "r_max": FIXED, "z_min": FIXED, "z_max": surface}
+    system = assemble(r_faces, z_faces, solid, sides, density_kg_m3, viscosity_pa_s, walls)
+    if surface == RAFT:
+        r_top = system.r_centres_m[system.raft_columns]
+        system.raft_gap_bins = {
+            "inner": np.flatnonzero(r_top < r_ci),
+            "outer": np.flatnonzero(r_top > r_co),
+        }
+    return system
 
 
 def annulus_system(
