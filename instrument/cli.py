@@ -22,8 +22,10 @@ def bench() -> None:
 def register(group: click.Group) -> None:
     """Attach the instrument commands to ``group``."""
     from instrument.server.cli import serve
+    from instrument.shortcuts_cli import shortcuts
 
     group.add_command(serve)
+    sim.add_command(shortcuts)
     try:
         from instrument.dem.cli import bench_dem, sim_dem
     except ImportError:  # DEM engine not built yet

@@ -30,11 +30,12 @@ def project_version() -> str:
 
 
 def build_liquid(scene: Scene) -> LiquidFlow:
-    """The liquid model of a scene's cell."""
+    """The liquid model of a scene's cell: a clean surface, or one that moves with a raft."""
     geom = DoubleGapGeometry(**scene.geometry)
     grid = LiquidGridSpec(**scene.numerics["liquid_grid"])
+    surface = "raft" if scene.raft_model == "bingham" else "free"
     return LiquidFlow.double_gap(geom, scene.liquid["density_kg_m3"],
-                                 scene.liquid["viscosity_pa_s"], grid)
+                                 scene.liquid["viscosity_pa_s"], grid, surface=surface)
 
 
 class Emulator:
@@ -44,13 +45,14 @@ class Emulator:
         self._build(load_scene(scene), seed)
 
     def _build(self, scene: Scene, seed: int | None) -> None:
-        if scene.raft_model != "none":
+        if scene.raft_model not in ("none", "bingham"):
             raise InstrumentError(SETTINGS_CONFLICT, f"scene {scene.name!r}: raft model "
-                                  f"{scene.raft_model!r} cannot be coupled to the rheometer yet")
+                                  f"{scene.raft_model!r} cannot be coupled to the rheometer yet "
+                                  "(run it alone with `rheo sim dem`)")
         liquid = build_liquid(scene)
         modal = liquid.modal()
         rheometer = Rheometer(scene.rheometer, modal, scene.numerics["liquid_period_s"],
-                              scene.seed if seed is None else seed)
+                              scene.seed if seed is None else seed, raft=scene.raft)
         # commit only once everything is built, so a failed load keeps the old scene
         self.scene = scene
         self.liquid = liquid

@@ -24,6 +24,7 @@ from instrument.errors import (
     TORQUE_LIMIT,
     InstrumentError,
 )
+from instrument.physics.bingham_raft import march_tables
 
 POINT_RESOLUTION_S = 0.01
 """Time resolution of the measuring-point averaging ring (s)."""
@@ -52,7 +53,7 @@ class Rheometer:
     """Rotor, motor, speed controller and encoder of a rotational rheometer."""
 
     def __init__(self, params: Mapping[str, Any], liquid: ModalResistance,
-                 liquid_period_s: float, seed: int) -> None:
+                 liquid_period_s: float, seed: int, raft: Any = None) -> None:
         self._p = dict(params)
         dt = float(self._p["control_period_s"])
         self.control_period_s = dt
@@ -85,10 +86,40 @@ class Rheometer:
         pr[rk.P_POINT_STEPS] = max(1, round(POINT_RESOLUTION_S / dt))
         self._window_steps = max(1, round(float(self._p["speed_window_s"]) / dt))
         self._n_point = int(MAX_AVERAGING_S / (pr[rk.P_POINT_STEPS] * dt)) + 2
+        self._raft = raft
+        if raft is not None:
+            self._attach_raft(raft, liquid, liq_steps * dt)
         self._seed = int(seed)
         self.averaging_time_s = float(self._p["averaging_time_s"])
         self._set_trace_steps(float(self._p["trace_period_s"]))
         self._power_on_state()
+
+    def _attach_raft(self, raft: Any, liquid: Any, liquid_period_s: float) -> None:
+        """Set up the Bingham raft's march tables over the liquid's raft bins."""
+        gaps = [liquid.raft_gap_bins(gap) for gap in ("inner", "outer")]
+        if gaps[0].centres_m.shape != gaps[1].centres_m.shape:
+            raise ValueError("the raft needs the same number of bins in both gaps")
+        tables = [march_tables(g.faces_m) for g in gaps]
+        n_bins = liquid.raft_conductance_n_m_s.shape[0]
+        n = gaps[0].centres_m.shape[0]
+        self._raft_arrays = (
+            np.ascontiguousarray(np.stack([t[1] for t in tables])),
+            np.ascontiguousarray(np.stack([t[2] for t in tables])),
+            np.ascontiguousarray(np.stack([g.index for g in gaps]).astype(np.int64)),
+            np.ascontiguousarray(liquid.raft_conductance_n_m_s, dtype=np.float64),
+            np.zeros(n_bins), np.zeros(n_bins), np.zeros(n), np.zeros(n), np.zeros(n),
+            np.zeros(2),
+        )
+        self._surface_matrix = np.ascontiguousarray(liquid.surface_omega_matrix)
+        self._raft_drive = np.ascontiguousarray(liquid.raft_input_drive(liquid_period_s))
+        self._params[rk.P_RAFT_ON] = 1.0
+        self._params[rk.P_RAFT_TAU0] = raft.yield_stress_n_m
+        self._params[rk.P_RAFT_ETA] = raft.surface_viscosity_n_s_m
+        self._params[rk.P_RAFT_STICK] = raft.stick_speed_rad_s
+
+    def raft_profile(self) -> tuple[np.ndarray, np.ndarray]:
+        """The raft's bin angular velocities (rad/s) and the liquid's under them (rad/s)."""
+        return self._raft_arrays[5].copy(), self._raft_arrays[4].copy()
 
     # ----------------------------------------------------------------- state
     def _power_on_state(self) -> None:
@@ -101,6 +132,11 @@ class Rheometer:
         self._params[rk.P_TORQUE_SET] = 0.0
         self._params[rk.P_SPEED_SET] = 0.0
         self._rng = np.random.default_rng(self._seed)
+        for work in self._raft_arrays[4:6]:
+            work[:] = 0.0
+        if self._raft is not None:  # the raft starts at rest, stuck below its yield torque
+            rk.raft_update_now(self._fstate, self._params, self._amplitudes,
+                               self._surface_matrix, self._raft_arrays)
 
     def reseed(self, seed: int) -> None:
         """Restart the noise generator from ``seed`` (state otherwise unchanged)."""

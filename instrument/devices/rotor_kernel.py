@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from instrument.physics.bingham_raft import solve_gap
+from instrument.physics.liquid import modal_advance_inputs, surface_omega
 
 # float state indices
 S_THETA = 0
@@ -154,12 +155,7 @@ def _raft_update(fstate: np.ndarray, params: np.ndarray, amplitudes: np.ndarray,
     within the stick band) the raft is solved at +-band: those torques are the static yield
     torques of the Karnopp stick, and the side the drive pushes toward gives the linearisation.
     """
-    omega_liq = raft[4]
-    for i in range(surface_matrix.shape[0]):
-        acc = 0.0
-        for k in range(surface_matrix.shape[1]):
-            acc += surface_matrix[i, k] * amplitudes[k]
-        omega_liq[i] = acc
+    surface_omega(amplitudes, surface_matrix, raft[4])
     band = params[P_RAFT_STICK]
     omega = fstate[S_OMEGA]
     if abs(omega) > band:
@@ -178,6 +174,13 @@ def _raft_update(fstate: np.ndarray, params: np.ndarray, amplitudes: np.ndarray,
         fstate[S_RAFT_TORQUE] = _raft_solve_both(-band, fstate, params, raft)
         fstate[S_RAFT_SENS] = sens_neg
         fstate[S_RAFT_OMEGA] = -band
+
+
+@njit(cache=True)
+def raft_update_now(fstate: np.ndarray, params: np.ndarray, amplitudes: np.ndarray,
+                    surface_matrix: np.ndarray, raft: RaftArrays) -> None:
+    """Solve the raft for the present state (at start-up, before the first liquid period)."""
+    _raft_update(fstate, params, amplitudes, surface_matrix, raft)
 
 
 @njit(cache=True)
@@ -273,12 +276,12 @@ def advance_control_steps(
         istate[I_LIQ_COUNT] += 1
         if istate[I_LIQ_COUNT] >= liq_steps:
             mean_omega = fstate[S_OMEGA_SUM] / istate[I_LIQ_COUNT]
-            for k in range(amplitudes.shape[0]):
-                acc = decay[k] * amplitudes[k] + drive[k] * mean_omega
-                if has_raft:
-                    for j in range(omega_raft.shape[0]):
-                        acc += raft_drive[k, j] * omega_raft[j]
-                amplitudes[k] = acc
+            if has_raft:
+                modal_advance_inputs(amplitudes, decay, drive, mean_omega, raft_drive,
+                                     omega_raft)
+            else:
+                for k in range(amplitudes.shape[0]):
+                    amplitudes[k] = decay[k] * amplitudes[k] + drive[k] * mean_omega
             memory = 0.0
             for k in range(amplitudes.shape[0]):
                 memory += beta[k] * amplitudes[k]

@@ -1,0 +1,75 @@
+"""Preallocated arrays of one DEM system: particles, neighbour lists, pair buffers, scratch.
+
+The compiled loop never allocates; when a neighbour build needs more room than allocated it
+returns ERR_CAPACITY and :meth:`Buffers.grow` enlarges the lists keeping their contents (the
+previous list and its spring history stay valid until the build succeeds).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from instrument.dem.geometry import CellGrid
+from instrument.dem.layout import F_COLS, H_COLS, P_COLS
+
+
+class Buffers:
+    """All arrays the kernels work on, for ``n_mobile`` disks and the glued ones after them."""
+
+    def __init__(self, n_mobile: int, n_moving: int, n_total: int, grid: CellGrid,
+                 pairs_per_disk: int = 6, candidates_per_disk: int = 24) -> None:
+        self.n_mobile = n_mobile
+        self.n_moving = n_moving
+        self.n_total = n_total
+        self.P = np.zeros((n_total, P_COLS))
+        self.A = np.zeros((n_total, 3))
+        self.ref = np.zeros((n_total, 2))
+        self.ext = np.zeros((max(n_mobile, 1), 3))
+        ncell = grid.n_r * grid.n_theta
+        self.cell_of = np.zeros(n_total, np.int64)
+        self.cell_start = np.zeros(ncell + 1, np.int64)
+        self.cell_list = np.zeros(n_total, np.int64)
+        self.tmp_j = np.zeros((max(n_mobile, 1), candidates_per_disk), np.int32)
+        self.tmp_s = np.zeros((max(n_mobile, 1), candidates_per_disk), np.int8)
+        self.tmp_n = np.zeros(max(n_mobile, 1), np.int64)
+        self.start = np.zeros(n_mobile + 1, np.int64)
+        self.old_start = np.zeros(n_mobile + 1, np.int64)
+        self.rstart = np.zeros(n_total + 1, np.int64)
+        self.ovl = np.zeros(max(n_mobile, 1))
+        self.FO = np.zeros((max(n_mobile, 1), F_COLS))
+        self.ke = np.zeros(max(n_mobile, 1))
+        self.tw = np.zeros(max(n_total - n_mobile, 1))
+        self.wst = np.zeros(4)
+        self._alloc_pairs(max(64, pairs_per_disk * n_mobile))
+
+    def _alloc_pairs(self, cap: int) -> None:
+        self.nbr = np.zeros(cap, np.int32)
+        self.shift = np.zeros(cap, np.int8)
+        self.smeff = np.zeros(cap)
+        self.H = np.zeros((cap, H_COLS))
+        self.old_nbr = np.zeros(cap, np.int32)
+        self.old_H = np.zeros((cap, H_COLS))
+        self.rk = np.zeros(cap, np.int64)
+        self.FJ = np.zeros((cap, F_COLS))
+
+    @property
+    def n_pairs(self) -> int:
+        return int(self.start[self.n_mobile])
+
+    def grow(self) -> None:
+        """Double the pair and candidate capacity, keeping the current list and history."""
+        keep = self.n_pairs
+        old = (self.nbr, self.shift, self.smeff, self.H, self.rk, self.FJ)
+        self._alloc_pairs(2 * self.nbr.size)
+        for new, prev in zip((self.nbr, self.shift, self.smeff, self.H, self.rk, self.FJ), old,
+                             strict=True):
+            new[:keep] = prev[:keep]
+        width = 2 * self.tmp_j.shape[1]
+        self.tmp_j = np.zeros((self.tmp_j.shape[0], width), np.int32)
+        self.tmp_s = np.zeros((self.tmp_s.shape[0], width), np.int8)
+
+    def neighbour_args(self) -> tuple:
+        """Arguments of neighbours.rebuild after (P, A, ref, n_mobile, prm, cos, sin, wall...)."""
+        return (self.cell_of, self.cell_start, self.cell_list, self.tmp_j, self.tmp_s,
+                self.tmp_n, self.start, self.nbr, self.shift, self.smeff, self.H,
+                self.old_start, self.old_nbr, self.old_H, self.rstart, self.rk)

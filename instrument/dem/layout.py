@@ -1,0 +1,39 @@
+"""Column layout of the engine's packed arrays and indices of its parameter vector.
+
+The kernels take a few packed arrays instead of dozens of arguments: one row per particle
+(``P``, 8 doubles: one cache line, so that a neighbour's data is one memory access) and one
+float vector of parameters (``prm``). Module-level integers are compile-time constants in numba.
+"""
+
+from __future__ import annotations
+
+# particle rows P[i, :]
+X, Y, VX, VY, W, RAD, INV_M, INV_I = range(8)
+P_COLS = 8
+
+# force rows: FO[i, :] the sum over the pairs that disk i owns, FJ[k, :] the force of pair k
+# on its partner j (in j's frame, seam rotation applied) and the torque on j
+FX, FY, TQ = range(3)
+F_COLS = 3
+
+# pair history H[k, :]: tangential spring (m) and rolling spring (rad)
+HT, HR = range(2)
+H_COLS = 2
+
+# sample rows written by the stepper
+S_TIME, S_TORQUE, S_TORQUE_FIXED, S_KE, S_OVERLAP, S_CONTACTS, S_MAXSPEED = range(7)
+S_COLS = 7
+
+# parameter vector prm[...]
+(K_N, K_T_RATIO, ZETA_N, G_T_RATIO, MU, MU_R, HERTZ, HERTZ_REF, COH_F, COH_RANGE,
+ DRAG_C, DRAG_ROT_C, SECTOR, COS_S, SIN_S, SKIN, R_BACK_IN, R_BACK_OUT, BACKSTOP,
+ GRID_R0, GRID_DR, GRID_NR, GRID_NT, GRID_DT, U_R0, U_DRINV, U_N, OVERLAP_STOP,
+ R_ESC_IN, R_ESC_OUT, SIGMA) = range(31)
+N_PRM = 31
+
+# integer scalars iprm[...]
+N_MOBILE, N_MOVING, N_TOTAL, HAS_EXT = range(4)
+N_IPRM = 4
+
+# status codes returned by the stepper
+OK, ERR_OVERLAP, ERR_NONFINITE, ERR_ESCAPED, ERR_CAPACITY, ERR_SPEED = range(6)

@@ -1,0 +1,246 @@
+"""Verlet neighbour list with a skin, built from a periodic polar cell grid.
+
+A build (1) puts every disk that crossed the seam back into [0, Theta), rotating its
+position, velocity and acceleration, and places the moving wall exactly at its accumulated
+angle; (2) bins all particles into (r, theta) cells by a stable counting sort; (3) lists for
+each mobile disk i the partners j > i within (R_i + R_j)(1 + lambda) + skin, scanning the
+nine surrounding cells in a fixed order; a partner in a cell across the seam is recorded with
+shift +-1, meaning its image rotated by +-Theta; (4) carries the spring history of pairs that
+survive over to the new list; (5) builds the reverse list (pairs by partner) used to gather
+forces without races. The list order depends only on positions, never on thread count.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from instrument.dem.layout import (
+    COH_F,
+    COH_RANGE,
+    ERR_CAPACITY,
+    ERR_NONFINITE,
+    GRID_DR,
+    GRID_DT,
+    GRID_NR,
+    GRID_NT,
+    GRID_R0,
+    INV_M,
+    OK,
+    RAD,
+    SECTOR,
+    SKIN,
+    VX,
+    VY,
+    X,
+    Y,
+)
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rot(x, y, c, s):
+    return c * x - s * y, s * x + c * y
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def wrap_mobile(P, A, n_mobile, sector, cos_s, sin_s):
+    """Bring disks that left [0, Theta) back through the seam; returns non-finite count."""
+    bad = 0
+    for i in prange(n_mobile):
+        x = P[i, X]
+        y = P[i, Y]
+        if not (math.isfinite(x) and math.isfinite(y)):
+            bad += 1
+            continue
+        th = math.atan2(y, x)
+        if th < 0.0:
+            th += TWO_PI
+        if th >= sector:
+            sgn = -1.0 if th - sector < TWO_PI - th else 1.0
+            c = cos_s
+            s = sgn * sin_s
+            P[i, X], P[i, Y] = _rot(x, y, c, s)
+            P[i, VX], P[i, VY] = _rot(P[i, VX], P[i, VY], c, s)
+            A[i, 0], A[i, 1] = _rot(A[i, 0], A[i, 1], c, s)
+    return bad
+
+
+@njit(cache=True, error_model="numpy")
+def place_moving_wall(P, n_mobile, wall_r, wall_th0, phi, omega, sector):
+    """Moving glued disks at their exact angle theta0 + phi (mod Theta), turning at omega."""
+    for m in range(wall_r.size):
+        i = n_mobile + m
+        th = wall_th0[m] + phi
+        th -= sector * math.floor(th / sector)
+        x = wall_r[m] * math.cos(th)
+        y = wall_r[m] * math.sin(th)
+        P[i, X] = x
+        P[i, Y] = y
+        P[i, VX] = -omega * y
+        P[i, VY] = omega * x
+
+
+@njit(cache=True, error_model="numpy")
+def bin_cells(P, prm, cell_of, cell_start, cell_list):
+    """Stable counting sort of all particles into the polar grid."""
+    n = P.shape[0]
+    nr = int(prm[GRID_NR])
+    nt = int(prm[GRID_NT])
+    r0 = prm[GRID_R0]
+    dr = prm[GRID_DR]
+    dth = prm[GRID_DT]
+    cell_start[:] = 0
+    for i in range(n):
+        x = P[i, X]
+        y = P[i, Y]
+        r = math.sqrt(x * x + y * y)
+        th = math.atan2(y, x)
+        if th < 0.0:
+            th += TWO_PI
+        ir = int((r - r0) / dr)
+        ir = min(max(ir, 0), nr - 1)
+        it = int(th / dth)
+        it = min(max(it, 0), nt - 1)
+        c = ir * nt + it
+        cell_of[i] = c
+        cell_start[c + 1] += 1
+    for c in range(nr * nt):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    for i in range(n):
+        c = cell_of[i]
+        cell_list[fill[c]] = i
+        fill[c] += 1
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
+               tmp_j, tmp_s, tmp_n):
+    """Candidate partners of each mobile disk into (tmp_j, tmp_s); returns overflow count."""
+    nr = int(prm[GRID_NR])
+    nt = int(prm[GRID_NT])
+    grow = 1.0 + (prm[COH_RANGE] if prm[COH_F] > 0.0 else 0.0)
+    skin = prm[SKIN]
+    cap = tmp_j.shape[1]
+    over = 0
+    for i in prange(n_mobile):
+        c = cell_of[i]
+        ir = c // nt
+        it = c - ir * nt
+        xi = P[i, X]
+        yi = P[i, Y]
+        ri = P[i, RAD]
+        n = 0
+        for dr in range(-1, 2):
+            jr = ir + dr
+            if jr < 0 or jr >= nr:
+                continue
+            for dth in range(-1, 2):
+                jt = it + dth
+                s = 0
+                if jt < 0:
+                    jt += nt
+                    s = -1
+                elif jt >= nt:
+                    jt -= nt
+                    s = 1
+                cc = jr * nt + jt
+                for q in range(cell_start[cc], cell_start[cc + 1]):
+                    j = cell_list[q]
+                    if j <= i:
+                        continue
+                    xj = P[j, X]
+                    yj = P[j, Y]
+                    if s != 0:
+                        xj, yj = _rot(xj, yj, cos_s, s * sin_s)
+                    dx = xj - xi
+                    dy = yj - yi
+                    reach = (ri + P[j, RAD]) * grow + skin
+                    if dx * dx + dy * dy < reach * reach:
+                        if n < cap:
+                            tmp_j[i, n] = j
+                            tmp_s[i, n] = s
+                        n += 1
+        if n > cap:
+            over += 1
+        tmp_n[i] = n
+    return over
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, smeff, H,
+                old_start, old_nbr, old_H):
+    for i in prange(n_mobile):
+        base = start[i]
+        for c in range(start[i + 1] - base):
+            k = base + c
+            j = tmp_j[i, c]
+            nbr[k] = j
+            shift[k] = tmp_s[i, c]
+            smeff[k] = 1.0 / math.sqrt(P[i, INV_M] + P[j, INV_M])
+            h0 = 0.0
+            h1 = 0.0
+            for q in range(old_start[i], old_start[i + 1]):
+                if old_nbr[q] == j:
+                    h0 = old_H[q, 0]
+                    h1 = old_H[q, 1]
+                    break
+            H[k, 0] = h0
+            H[k, 1] = h1
+
+
+@njit(cache=True, error_model="numpy")
+def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H,
+             old_start, old_nbr, old_H, rstart, rk):
+    """CSR list from the candidates, history carried over, reverse list; returns pairs or -1."""
+    n_total = P.shape[0]
+    total = 0
+    for i in range(n_mobile):
+        total += tmp_n[i]
+    if total > nbr.size:
+        return -1
+    npairs_old = start[n_mobile]
+    old_start[:] = start
+    old_nbr[:npairs_old] = nbr[:npairs_old]
+    old_H[:npairs_old, :] = H[:npairs_old, :]
+    start[0] = 0
+    for i in range(n_mobile):
+        start[i + 1] = start[i] + tmp_n[i]
+    _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, smeff, H,
+                old_start, old_nbr, old_H)
+    rstart[:] = 0
+    for k in range(total):
+        rstart[nbr[k] + 1] += 1
+    for i in range(n_total):
+        rstart[i + 1] += rstart[i]
+    fill = rstart[:-1].copy()
+    for i in range(n_mobile):
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            rk[fill[j]] = k
+            fill[j] += 1
+    return total
+
+
+@njit(cache=True, error_model="numpy")
+def rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, phi, omega,
+            cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H,
+            old_start, old_nbr, old_H, rstart, rk):
+    """Full neighbour build (see module docstring); returns a status code from layout."""
+    if wrap_mobile(P, A, n_mobile, prm[SECTOR], cos_s, sin_s) > 0:
+        return ERR_NONFINITE
+    place_moving_wall(P, n_mobile, wall_r, wall_th0, phi, omega, prm[SECTOR])
+    bin_cells(P, prm, cell_of, cell_start, cell_list)
+    if find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
+                  tmp_j, tmp_s, tmp_n) > 0:
+        return ERR_CAPACITY
+    if assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H,
+                old_start, old_nbr, old_H, rstart, rk) < 0:
+        return ERR_CAPACITY
+    for i in range(P.shape[0]):
+        ref[i, 0] = P[i, X]
+        ref[i, 1] = P[i, Y]
+    return OK

@@ -1,0 +1,159 @@
+"""Packing of the sector at a target surface fraction: random fill, growth, relaxation.
+
+REFERENCE.md: random sequential insertion cannot reach phi = 0.75. Instead the disks of the
+final size distribution are dropped at random positions with their radii shrunk to a
+surface fraction of 0.4, then grown in stages back to full size; after each growth stage the
+overlaps are relaxed by overdamped steepest descent on the harmonic overlap energy (each disk
+moves by ALPHA times the sum of its overlap vectors, walls and wall surfaces fixed). The
+final relaxation runs until the largest overlap is below FINAL_TOLERANCE of the pair
+diameter or the iteration budget is spent; a packing left with an overlap above 1 % of d is
+refused (PackingError) rather than handed to the dynamics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from instrument.dem import layout as L
+from instrument.dem.config import PHI_MAX, PHI_MIN, DemConfig
+from instrument.dem.kernels import gather, liquid_forces, pair_forces
+from instrument.dem.neighbours import rebuild
+from instrument.dem.sizes import sample_diameters
+from instrument.dem.walls import WallSet, free_area_m2
+
+ALPHA = 0.2  # steepest-descent step (fraction of the overlap vector); < 1 / z for stability
+MAX_MOVE_FRAC = 0.1  # largest move of a disk per iteration (fraction of its radius)
+START_FRACTION = 0.4  # surface fraction of the shrunk random fill
+STAGES = 40
+STAGE_TOLERANCE = 2e-3
+STAGE_ITERATIONS = 300
+FINAL_TOLERANCE = 1e-4
+FINAL_ITERATIONS = 20000
+REFUSE_OVERLAP = 0.01
+
+
+class PackingError(ValueError):
+    """The target surface fraction cannot be packed; the message gives the reason."""
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _displace(P, ref, n_mobile, FO, rstart, rk, FJ, prm, ugrid, wgrid, alpha, skin_half2):
+    moved = 0
+    for i in prange(n_mobile):
+        fx, fy, _ = gather(i, n_mobile, FO, rstart, rk, FJ)
+        bx, by, _ = liquid_forces(P[i, L.X], P[i, L.Y], 0.0, 0.0, 0.0, P[i, L.RAD], prm,
+                                  ugrid, wgrid)
+        dx = alpha * (fx + bx)
+        dy = alpha * (fy + by)
+        cap = MAX_MOVE_FRAC * P[i, L.RAD]
+        d2 = dx * dx + dy * dy
+        if d2 > cap * cap:
+            f = cap / math.sqrt(d2)
+            dx *= f
+            dy *= f
+        x = P[i, L.X] + dx
+        y = P[i, L.Y] + dy
+        P[i, L.X] = x
+        P[i, L.Y] = y
+        ex = x - ref[i, 0]
+        ey = y - ref[i, 1]
+        if not (ex * ex + ey * ey <= skin_half2):
+            moved += 1
+    return moved
+
+
+@njit(cache=True, error_model="numpy")
+def relax(P, A, ref, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid, wgrid, cell_of,
+          cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H, old_start,
+          old_nbr, old_H, rstart, rk, FO, FJ, ovl, alpha, tol, max_iter):
+    """Steepest descent on overlaps; returns (status, iterations, largest overlap fraction)."""
+    n_mobile = iprm[L.N_MOBILE]
+    skin_half2 = (0.5 * prm[L.SKIN]) ** 2
+    moved = 1
+    omax = 0.0
+    for it in range(max_iter):
+        if moved > 0:
+            status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, 0.0,
+                             0.0, cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start,
+                             nbr, shift, smeff, H, old_start, old_nbr, old_H, rstart, rk)
+            if status != L.OK:
+                return status, it, omax
+        ovl[:] = 0.0
+        pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, 0.0, prm, cos_s,
+                    sin_s)
+        omax = 0.0
+        for i in range(n_mobile):
+            omax = max(omax, ovl[i])
+        if omax < tol:
+            return L.OK, it, omax
+        moved = _displace(P, ref, n_mobile, FO, rstart, rk, FJ, prm, ugrid, wgrid, alpha,
+                          skin_half2)
+    return L.OK, max_iter, omax
+
+
+def draw_radii(cfg: DemConfig, area_m2: float, rng: np.random.Generator) -> np.ndarray:
+    """Radii (m) whose disks cover the fraction cfg.surface_fraction of ``area_m2``."""
+    target = cfg.surface_fraction * area_m2
+    mean_area = 0.25 * math.pi * cfg.particle_diameter_m**2 * (1 + cfg.size_spread**2)
+    diam = sample_diameters(rng, int(1.2 * target / mean_area) + 16, cfg.particle_diameter_m,
+                            cfg.size_spread, cfg.size_distribution)
+    cum = np.cumsum(0.25 * math.pi * diam**2)
+    n = int(np.searchsorted(cum, target))
+    if n < cum.size - 1 and abs(cum[n] - target) < abs(cum[n - 1] - target):
+        n += 1
+    return 0.5 * diam[: max(n, 1)]
+
+
+def pack(cfg: DemConfig, walls: WallSet, rng: np.random.Generator
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (n, 2) and radii (n,) in m of a relaxed packing at cfg.surface_fraction."""
+    from instrument.dem.engine import DemRaft
+
+    phi = cfg.surface_fraction
+    if not PHI_MIN <= phi <= PHI_MAX:
+        raise PackingError(
+            f"surface fraction {phi} is outside [{PHI_MIN}, {PHI_MAX}]: above 0.84 (random "
+            "close packing of polydisperse disks) disks cannot be placed without overlap")
+    area = free_area_m2(cfg.r_in_m, cfg.r_out_m, cfg.sector_angle_rad, walls)
+    radii = draw_radii(cfg, area, rng)
+    d_max = 2.0 * float(radii.max())
+    r_lo = cfg.r_in_m + d_max
+    r_hi = cfg.r_out_m - d_max
+    r = np.sqrt(rng.uniform(r_lo**2, r_hi**2, radii.size))
+    th = rng.uniform(0.0, cfg.sector_angle_rad, radii.size)
+    xy = np.column_stack((r * np.cos(th), r * np.sin(th)))
+    soft = dataclasses.replace(cfg, stiffness_n_m=1.0, restitution=1.0, friction=0.0,
+                               rolling_friction=0.0, cohesion_force_factor=0.0,
+                               drag_factor=0.0, rotational_drag_factor=0.0, dt_s=None,
+                               wall_backstop=True)
+    s0 = math.sqrt(START_FRACTION / phi) if phi > START_FRACTION else 1.0
+    sys_ = DemRaft(soft, xy, radii * s0, walls)
+    b = sys_.buf
+    omax = 0.0
+    for k in range(1, STAGES + 1):
+        last = k == STAGES
+        s = s0 + (1.0 - s0) * k / STAGES
+        b.P[: radii.size, L.RAD] = radii * s
+        tol = FINAL_TOLERANCE if last else STAGE_TOLERANCE
+        budget = FINAL_ITERATIONS if last else STAGE_ITERATIONS
+        while True:
+            status, _, omax = relax(
+                b.P, b.A, b.ref, sys_.iprm, sys_.prm, sys_.cos_s, sys_.sin_s, sys_.wall_r,
+                sys_.wall_th0, b.wst, sys_.ugrid, sys_.wgrid, *b.neighbour_args(), b.FO, b.FJ,
+                b.ovl, ALPHA, tol, budget)
+            if status == L.ERR_CAPACITY:
+                b.grow()
+                continue
+            break
+        if status != L.OK:
+            raise PackingError(f"packing failed (status {status}) at growth stage {k}")
+    if omax > REFUSE_OVERLAP:
+        raise PackingError(
+            f"surface fraction {phi} cannot be reached without overlaps: after relaxation the "
+            f"largest overlap is {omax:.3g} of the pair diameter (> {REFUSE_OVERLAP}); the "
+            "disks are jammed, lower the surface fraction or widen the size spread")
+    return b.P[: radii.size, L.X:L.Y + 1].copy(), radii

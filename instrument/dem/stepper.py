@@ -1,0 +1,179 @@
+"""The compiled time loop: many steps per call, neighbour rebuilds and checks inside.
+
+Keeping the loop in numba avoids a Python round trip per step (a step of 2,000 disks takes
+tens of microseconds). Each step: rebuild the neighbour list if a disk or the moving wall
+moved more than half the skin; pair forces; gather + integrate; torque on both walls summed
+serially in a fixed order. Every ``sample_every`` steps (and at the last step) a sample row is
+written and the run is checked: non-finite energy or positions, overlap beyond the stop
+fraction, a disk through a wall surface, or a disk crossing more than a tenth of its radius in
+one step end the run with a status code that the engine turns into DemInstabilityError.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from instrument.dem.kernels import (
+    MODE_ACCEL,
+    MODE_FINAL,
+    MODE_STEP,
+    integrate,
+    kick_drift,
+    pair_forces,
+)
+from instrument.dem.layout import (
+    ERR_ESCAPED,
+    ERR_NONFINITE,
+    ERR_OVERLAP,
+    ERR_SPEED,
+    N_MOBILE,
+    N_MOVING,
+    OK,
+    OVERLAP_STOP,
+    R_ESC_IN,
+    R_ESC_OUT,
+    RAD,
+    S_CONTACTS,
+    S_KE,
+    S_MAXSPEED,
+    S_OVERLAP,
+    S_TIME,
+    S_TORQUE,
+    S_TORQUE_FIXED,
+    SKIN,
+    VX,
+    VY,
+    X,
+    Y,
+)
+from instrument.dem.neighbours import rebuild
+
+
+@njit(cache=True, error_model="numpy")
+def check_sample(P, n_mobile, ovl, ke, prm, dt):
+    """Sample quantities and health: (status, bad value, ke sum, max overlap, max speed)."""
+    kesum = 0.0
+    omax = 0.0
+    vmax = 0.0
+    status = OK
+    bad = 0.0
+    for i in range(n_mobile):
+        kesum += ke[i]
+        if ovl[i] > omax:
+            omax = ovl[i]
+        ovl[i] = 0.0
+        v2 = P[i, VX] * P[i, VX] + P[i, VY] * P[i, VY]
+        if v2 > vmax:
+            vmax = v2
+        r = math.sqrt(P[i, X] * P[i, X] + P[i, Y] * P[i, Y])
+        if status == OK and not (prm[R_ESC_IN] < r < prm[R_ESC_OUT]):
+            status = ERR_ESCAPED if math.isfinite(r) else ERR_NONFINITE
+            bad = r
+        if status == OK and not (math.sqrt(v2) * dt <= 0.1 * P[i, RAD]):
+            status = ERR_SPEED if math.isfinite(v2) else ERR_NONFINITE
+            bad = math.sqrt(v2)
+    vmax = math.sqrt(vmax)
+    if status == OK and not math.isfinite(kesum):
+        status = ERR_NONFINITE
+        bad = kesum
+    if status == OK and omax > prm[OVERLAP_STOP]:
+        status = ERR_OVERLAP
+        bad = omax
+    return status, bad, kesum, omax, vmax
+
+
+@njit(cache=True, error_model="numpy")
+def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_ext, iprm,
+              prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid, wgrid, cell_of, cell_start,
+              cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H, old_start,
+              old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, samples):
+    """Advance ``nsteps`` steps of ``dt`` with the moving wall at ``omega`` (rad/s).
+
+    ``wst`` holds [wall angle phi, phi at the last build, torque sum over these steps,
+    neighbour builds so far].
+    Returns (status, steps done, samples written, bad value). ``resume`` skips the opening
+    half kick when a previous call stopped for more list capacity (state at a half step).
+    """
+    n_mobile = iprm[N_MOBILE]
+    n_moving = iprm[N_MOVING]
+    skin_half2 = (0.5 * prm[SKIN]) ** 2
+    cw = math.cos(omega * dt)
+    sw = math.sin(omega * dt)
+    wall_rmax = 0.0
+    for m in range(wall_r.size):
+        wall_rmax = max(wall_rmax, wall_r[m])
+    moved = 0
+    if resume:
+        moved = 1
+    else:
+        moved = kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2)
+        wst[0] += omega * dt
+    nsamp = 0
+    torque_sum = 0.0
+    wst[2] = 0.0
+    for step in range(nsteps):
+        if moved > 0 or wall_rmax * abs(wst[0] - wst[1]) > 0.5 * prm[SKIN]:
+            status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0,
+                             wst[0], omega, cell_of, cell_start, cell_list, tmp_j, tmp_s,
+                             tmp_n, start, nbr, shift, smeff, H, old_start, old_nbr, old_H,
+                             rstart, rk)
+            if status != OK:
+                wst[2] = torque_sum
+                return status, step, nsamp, 0.0
+            wst[1] = wst[0]
+            wst[3] += 1.0
+        ncontact = pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, dt, prm,
+                               cos_s, sin_s)
+        final = step == nsteps - 1
+        record = final or (step + 1) % sample_every == 0
+        mode = MODE_FINAL if final else MODE_STEP
+        moved = integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ,
+                          prm, ugrid, wgrid, dt, mode, record, ke, tw, omega, cw, sw,
+                          skin_half2)
+        tq_move = 0.0
+        for m in range(n_moving):
+            tq_move += tw[m]
+        tq_fixed = 0.0
+        for m in range(n_moving, tw.size):
+            tq_fixed += tw[m]
+        torque_sum += tq_move
+        if not final:
+            wst[0] += omega * dt
+        if record:
+            status, bad, kesum, omax, vmax = check_sample(P, n_mobile, ovl, ke, prm, dt)
+            if nsamp < samples.shape[0]:
+                row = samples[nsamp]
+                row[S_TIME] = t0 + (step + 1) * dt
+                row[S_TORQUE] = tq_move
+                row[S_TORQUE_FIXED] = tq_fixed
+                row[S_KE] = kesum
+                row[S_OVERLAP] = omax
+                row[S_CONTACTS] = ncontact
+                row[S_MAXSPEED] = vmax
+                nsamp += 1
+            if status != OK:
+                wst[2] = torque_sum
+                return status, step + 1, nsamp, bad
+    wst[2] = torque_sum
+    return OK, nsteps, nsamp, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def prime(P, A, ref, ext, has_ext, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid,
+          wgrid, cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
+          smeff, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, omega):
+    """Neighbour build and accelerations at the current state (no motion); returns status."""
+    n_mobile = iprm[N_MOBILE]
+    status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, wst[0], omega,
+                     cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
+                     smeff, H, old_start, old_nbr, old_H, rstart, rk)
+    if status != OK:
+        return status
+    wst[1] = wst[0]
+    pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, 0.0, prm, cos_s,
+                sin_s)
+    integrate(P, A, ref, ext, has_ext, n_mobile, iprm[N_MOVING], FO, rstart, rk, FJ, prm,
+              ugrid, wgrid, 0.0, MODE_ACCEL, True, ke, tw, omega, 1.0, 0.0, 1.0)
+    return OK
