@@ -1,0 +1,172 @@
+"""Transports that carry one command line to the instrument and bring back its reply.
+
+A backend has one job: ``query(command) -> Reply``. The :class:`~drivers.rheometer.Rheometer`
+talks only to this interface, so a test swaps the backend (``FakeBackend``) and keeps the real
+driver class, as ophyd-async does. :class:`ZmqBackend` is the real one: a REQ socket with the
+lazy-pirate pattern (see the class docstring for what that implies for non-idempotent commands).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import zmq
+
+from drivers.errors import InstrumentTimeout, ProtocolError
+
+BINARY_MARKER = b"#BIN"
+
+
+@dataclass(frozen=True)
+class BinaryReply:
+    """A three-frame binary reply: ``#BIN``, a JSON header, the raw C-order bytes."""
+
+    header: dict[str, Any]
+    payload: bytes = field(repr=False)
+
+    def array(self) -> np.ndarray:
+        """The payload as an array of the header's ``shape`` and ``dtype`` (a copy)."""
+        try:
+            shape = tuple(int(n) for n in self.header["shape"])
+            dtype = np.dtype(self.header["dtype"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ProtocolError(f"binary header lacks a usable shape/dtype: {self.header}") from exc
+        expected = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+        if len(self.payload) != expected:
+            raise ProtocolError(
+                f"binary payload has {len(self.payload)} bytes, header {shape} {dtype} "
+                f"needs {expected}"
+            )
+        return np.frombuffer(self.payload, dtype=dtype).reshape(shape).copy()
+
+    @classmethod
+    def from_array(cls, array: np.ndarray, **header: Any) -> BinaryReply:
+        """Build a reply from an array (little-endian, C order); used by fakes and tests."""
+        data = np.ascontiguousarray(array)
+        data = data.astype(data.dtype.newbyteorder("<"), copy=False)
+        head = {"shape": list(data.shape), "dtype": data.dtype.str, **header}
+        return cls(head, data.tobytes())
+
+
+Reply = str | BinaryReply
+
+
+def decode_frames(frames: list[bytes]) -> Reply:
+    """Turn the frames of one reply into text or a :class:`BinaryReply`."""
+    if len(frames) == 1:
+        try:
+            return frames[0].decode("utf-8").strip()
+        except UnicodeDecodeError as exc:
+            raise ProtocolError(f"reply is not UTF-8 text: {frames[0][:40]!r}") from exc
+    if len(frames) == 3 and frames[0] == BINARY_MARKER:
+        try:
+            header = json.loads(frames[1].decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ProtocolError(f"binary reply header is not JSON: {frames[1][:80]!r}") from exc
+        if not isinstance(header, dict):
+            raise ProtocolError(f"binary reply header is not a JSON object: {header!r}")
+        return BinaryReply(header, frames[2])
+    raise ProtocolError(f"reply has {len(frames)} frames; expected 1 (text) or 3 (#BIN)")
+
+
+def encode_reply(reply: Reply) -> list[bytes]:
+    """The frames that carry ``reply`` (inverse of :func:`decode_frames`, for fake servers)."""
+    if isinstance(reply, BinaryReply):
+        return [BINARY_MARKER, json.dumps(reply.header).encode(), reply.payload]
+    return [reply.encode("utf-8")]
+
+
+class Backend(Protocol):
+    """What the driver needs from a transport."""
+
+    address: str
+
+    def query(
+        self, command: str, *, timeout_s: float | None = None, retries: int | None = None
+    ) -> Reply:
+        """Send one command line, return its reply."""
+        ...
+
+    def close(self) -> None:
+        """Release the connection."""
+        ...
+
+
+class ZmqBackend:
+    """REQ client with timeouts and the lazy-pirate retry.
+
+    On a timeout the REQ socket is closed (linger 0) and a fresh one is opened and the request
+    sent again, up to ``retries`` times; then :class:`InstrumentTimeout` (a ``TimeoutError``) is
+    raised. A lost reply therefore never leaves the socket wedged in its send/receive state
+    machine. The price: a request whose reply was lost but which the instrument did execute is
+    executed again. That is harmless for queries and for setters, but a non-idempotent command
+    (``SYST:ADV`` advances the clock again, ``TRAC:DATA?`` hands out the next samples) may take
+    effect twice; pass ``retries=0`` for such a command when that matters. A late reply to an
+    abandoned attempt is dropped together with its socket, so it can never be mistaken for the
+    reply to a later request.
+    """
+
+    def __init__(
+        self,
+        address: str = "tcp://127.0.0.1:5555",
+        *,
+        timeout_s: float = 5.0,
+        retries: int = 3,
+        context: zmq.Context | None = None,
+    ) -> None:
+        if timeout_s <= 0:
+            raise ValueError(f"timeout_s must be > 0, got {timeout_s}")
+        if retries < 0:
+            raise ValueError(f"retries must be >= 0, got {retries}")
+        self.address = address
+        self.timeout_s = timeout_s
+        self.retries = retries
+        self._context = context or zmq.Context.instance()
+        self._socket: zmq.Socket | None = None
+        self._lock = threading.Lock()
+        self._closed = False
+
+    def _open(self) -> zmq.Socket:
+        sock = self._context.socket(zmq.REQ)
+        sock.setsockopt(zmq.LINGER, 0)
+        sock.connect(self.address)
+        self._socket = sock
+        return sock
+
+    def _discard(self) -> None:
+        if self._socket is not None:
+            self._socket.close(linger=0)
+            self._socket = None
+
+    def query(
+        self, command: str, *, timeout_s: float | None = None, retries: int | None = None
+    ) -> Reply:
+        """Send ``command`` and wait for its reply, retrying as described in the class doc."""
+        timeout = self.timeout_s if timeout_s is None else timeout_s
+        attempts = 1 + (self.retries if retries is None else retries)
+        with self._lock:
+            if self._closed:
+                raise RuntimeError(f"backend for {self.address} is closed")
+            for _ in range(attempts):
+                sock = self._socket or self._open()
+                try:
+                    sock.send_string(command)
+                    if sock.poll(int(timeout * 1000), zmq.POLLIN):
+                        return decode_frames(sock.recv_multipart())
+                except BaseException:
+                    # interrupted (Ctrl-C) or failed between send and receive: the REQ socket
+                    # is waiting for a reply it will never get, so replace it
+                    self._discard()
+                    raise
+                self._discard()
+        raise InstrumentTimeout(command, self.address, attempts, timeout)
+
+    def close(self) -> None:
+        """Close the socket; the backend cannot be used afterwards."""
+        with self._lock:
+            self._discard()
+            self._closed = True

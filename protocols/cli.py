@@ -1,0 +1,202 @@
+"""The ``rheo`` command: run measurement procedures, list them; plus the emulator's commands.
+
+``rheo run PROCEDURE`` runs a built-in procedure (by name) or a procedure file against the
+instrument at ``--connect``, or, without it, against an embedded emulator started on free
+loopback ports and stopped afterwards. Problems the user can fix (a bad procedure, an instrument
+error, no reply) end with a one-line message and a non-zero exit status, not a traceback:
+2 for a bad procedure or option, 1 for a failed run, 130 when interrupted.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from contextlib import ExitStack
+from datetime import UTC, datetime
+from pathlib import Path
+from types import FrameType
+
+import click
+
+from drivers.errors import InstrumentError, InstrumentTimeout, ProtocolError
+from drivers.rheometer import Rheometer
+from protocols import metadata
+from protocols.launcher import EmbeddedEmulator, LauncherError, attach_instrument_commands
+from protocols.monitor import StreamMonitor
+from protocols.procedure import builtin_names, load_procedure, parse_assignments
+from protocols.report import ProgressBar, results_table
+from protocols.runner import Runner
+from protocols.sampler import SamplerOptions, StalledError
+from protocols.schema import ProcedureError
+from protocols.store import RunStore
+
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+EMBEDDED_STREAM = "embedded"
+
+
+class Failure(click.ClickException):
+    """A clean, one-line failure with its own exit status."""
+
+    def __init__(self, message: str, exit_code: int = EXIT_FAILED) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+def default_output(procedure: str) -> Path:
+    """``runs/<procedure>-<UTC timestamp>.h5``."""
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    return Path("runs") / f"{procedure}-{stamp}.h5"
+
+
+def _terminate_as_interrupt(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+class RheoGroup(click.Group):
+    """Click group that attaches the emulator's commands only when one is asked for.
+
+    ``rheo run`` then never imports the emulator (nor its numba kernels): faster to start, and
+    a run against real hardware does not depend on it at all.
+    """
+
+    _attached = False
+
+    def _attach(self) -> None:
+        if not self._attached:
+            self._attached = True
+            attach_instrument_commands(self)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in self.commands:
+            self._attach()
+        return super().get_command(ctx, cmd_name)
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        self._attach()
+        return super().list_commands(ctx)
+
+
+@click.group(cls=RheoGroup)
+def main() -> None:
+    """Virtual rotational rheometer: measurement procedures (and the emulator, if installed)."""
+
+
+@main.command("procedures")
+def list_procedures() -> None:
+    """List the built-in procedures."""
+    for name in builtin_names():
+        procedure = load_procedure(name)
+        summary = procedure.description.split(". ")[0].rstrip(".")
+        click.echo(f"{name:<24} {summary}")
+
+
+@main.command("run")
+@click.argument("procedure")
+@click.option(
+    "--connect",
+    metavar="ADDR",
+    help="Control endpoint of a running instrument (default: start an embedded emulator).",
+)
+@click.option(
+    "--stream",
+    metavar="ADDR",
+    is_flag=False,
+    flag_value=EMBEDDED_STREAM,
+    default=None,
+    help="Also watch the PUB stream for lost messages (alone: the embedded emulator's stream).",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Run file (default runs/<procedure>-<UTC time>.h5).",
+)
+@click.option("--seed", type=click.IntRange(0), help="Seed of the instrument's noise.")
+@click.option(
+    "--set",
+    "assignments",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override a procedure parameter (repeatable).",
+)
+@click.option(
+    "--chunk-s",
+    type=click.FloatRange(0, min_open=True),
+    default=5.0,
+    show_default=True,
+    help="Simulated seconds per SYST:ADV in LOCKSTEP.",
+)
+@click.option(
+    "--timeout-s",
+    type=click.FloatRange(0, min_open=True),
+    default=5.0,
+    show_default=True,
+    help="Reply timeout of one request.",
+)
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def run_command(
+    procedure: str,
+    connect: str | None,
+    stream: str | None,
+    out: Path | None,
+    seed: int | None,
+    assignments: tuple[str, ...],
+    chunk_s: float,
+    timeout_s: float,
+    quiet: bool,
+) -> None:
+    """Run PROCEDURE (a built-in name or a YAML file) and store it in an HDF5 file."""
+    try:
+        proc = load_procedure(procedure, parse_assignments(assignments))
+    except ProcedureError as exc:
+        raise Failure(str(exc), EXIT_BAD_INPUT) from None
+    if stream == EMBEDDED_STREAM and connect is not None:
+        raise Failure("--stream needs an address when --connect is given", EXIT_BAD_INPUT)
+    out = out or default_output(proc.name)
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt) if in_main_thread else None
+    store: RunStore | None = None
+    try:
+        with ExitStack() as stack:
+            address = connect
+            if address is None:
+                emulator = stack.enter_context(EmbeddedEmulator(proc.scene or "blank"))
+                address = emulator.control
+                if stream == EMBEDDED_STREAM:
+                    stream = emulator.stream
+            rheo = stack.enter_context(Rheometer(address, timeout_s=timeout_s))
+            monitor = stack.enter_context(StreamMonitor(stream)) if stream else None
+            bar = stack.enter_context(ProgressBar(proc.total_points, disable=quiet))
+            runner = Runner(rheo, options=SamplerOptions(chunk_s=chunk_s), on_progress=bar)
+            runner.prepare(proc, seed)
+            store = stack.enter_context(RunStore.create(out, metadata.collect(rheo, proc)))
+            outcome = runner.run(proc, store)
+            store.set_attrs(
+                lost_samples=outcome.lost_samples, **(monitor.summary() if monitor else {})
+            )
+    except KeyboardInterrupt:
+        kept = store.n_points if store is not None else 0
+        where = f"; {kept} completed point(s) kept in {out}" if store is not None else ""
+        raise Failure(f"interrupted{where}", EXIT_INTERRUPTED) from None
+    except InstrumentError as exc:
+        raise Failure(_failed(str(exc), store, out)) from None
+    except (InstrumentTimeout, ProtocolError, LauncherError, StalledError, OSError) as exc:
+        raise Failure(_failed(str(exc), store, out)) from None
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
+    click.echo(results_table(outcome.points))
+    lost = f" ({outcome.lost_samples} trace samples lost)" if outcome.lost_samples else ""
+    click.echo(f"{len(outcome.points)} point(s) written to {out}{lost}")
+
+
+def _failed(message: str, store: RunStore | None, out: Path) -> str:
+    if store is None:
+        return message
+    return f"{message}; {store.n_points} completed point(s) kept in {out}"
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
