@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from instrument.physics.bingham_raft import solve_gap
-from instrument.physics.liquid import modal_advance_inputs, surface_omega
+from instrument.physics.liquid import modal_advance, modal_advance_inputs, surface_omega
 
 # float state indices
 S_THETA = 0
@@ -108,6 +108,15 @@ def empty_raft_arrays() -> RaftArrays:
     one = np.zeros(1)
     return (three, three.copy(), np.zeros((2, 1), dtype=np.int64), one, one.copy(),
             np.zeros(0), one.copy(), one.copy(), one.copy(), np.zeros(2))
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """a . b, vectorised (reassociated sums: the same numbers on every run of one build)."""
+    acc = 0.0
+    for k in range(a.shape[0]):
+        acc += a[k] * b[k]
+    return acc
 
 
 @njit(cache=True)
@@ -280,12 +289,8 @@ def advance_control_steps(
                 modal_advance_inputs(amplitudes, decay, drive, mean_omega, raft_drive,
                                      omega_raft)
             else:
-                for k in range(amplitudes.shape[0]):
-                    amplitudes[k] = decay[k] * amplitudes[k] + drive[k] * mean_omega
-            memory = 0.0
-            for k in range(amplitudes.shape[0]):
-                memory += beta[k] * amplitudes[k]
-            fstate[S_MEMORY] = memory
+                modal_advance(amplitudes, decay, drive, mean_omega)
+            fstate[S_MEMORY] = _dot(beta, amplitudes)
             fstate[S_OMEGA_SUM] = 0.0
             istate[I_LIQ_COUNT] = 0
             if has_raft:
