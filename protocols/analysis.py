@@ -106,3 +106,16 @@ def fit_viscosity_law(phi: np.ndarray, reduced_viscosity: np.ndarray) -> Viscosi
     err = np.sqrt(np.diag(pcov))
     return ViscosityLawFit(phi_c=float(popt[0]), phi_c_err=float(err[0]),
                            eta_0=float(popt[1]), eta_0_err=float(err[1]))
+
+
+def blank_slope_n_m_s(blank_speed_rad_s: np.ndarray, blank_torque_n_m: np.ndarray) -> float:
+    """c of M_f = c Omega, least squares through the origin over the blank's points.
+
+    A Newtonian liquid at these Reynolds numbers resists linearly; the fit averages the noise
+    and the once-per-revolution ripple of the single points that interpolation would keep.
+    """
+    speeds = np.asarray(blank_speed_rad_s, dtype=float)
+    torques = np.asarray(blank_torque_n_m, dtype=float)
+    if speeds.size == 0 or not np.any(speeds != 0):
+        raise ValueError("a blank fit needs at least one point at a non-zero speed")
+    return float(np.sum(speeds * torques) / np.sum(speeds * speeds))

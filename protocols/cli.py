@@ -12,6 +12,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from contextlib import ExitStack
 from datetime import UTC, datetime
 from pathlib import Path
@@ -21,15 +22,22 @@ import click
 
 from drivers.errors import InstrumentError, InstrumentTimeout, ProtocolError
 from drivers.rheometer import Rheometer
+from drivers.transport import ZmqBackend
 from protocols import metadata
+from protocols.cli_files import export_command, report_command
 from protocols.launcher import EmbeddedEmulator, LauncherError, attach_instrument_commands
 from protocols.monitor import StreamMonitor
 from protocols.procedure import builtin_names, load_procedure, parse_assignments
 from protocols.report import ProgressBar, results_table
-from protocols.runner import Runner
+from protocols.resume import ResumePlan
+from protocols.run_file import resumable, session_attrs
+from protocols.runner import Runner, StepError
 from protocols.sampler import SamplerOptions, StalledError
 from protocols.schema import ProcedureError
+from protocols.steps import Sweep
 from protocols.store import RunStore
+from protocols.summary import fits_markdown, law_markdown
+from protocols.timing import TimedBackend
 
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -113,6 +121,11 @@ def list_procedures() -> None:
     type=click.Path(dir_okay=False, path_type=Path),
     help="Run file (default runs/<procedure>-<UTC time>.h5).",
 )
+@click.option(
+    "--resume",
+    type=click.Path(dir_okay=False, exists=True, path_type=Path),
+    help="Go on with this run file: skip its complete samples and steps.",
+)
 @click.option("--seed", type=click.IntRange(0), help="Seed of the instrument's noise.")
 @click.option(
     "--set",
@@ -141,6 +154,7 @@ def run_command(
     connect: str | None,
     stream: str | None,
     out: Path | None,
+    resume: Path | None,
     seed: int | None,
     assignments: tuple[str, ...],
     chunk_s: float,
@@ -149,7 +163,14 @@ def run_command(
 ) -> None:
     """Run PROCEDURE (a built-in name or a YAML file) and store it in an HDF5 file."""
     try:
-        proc = load_procedure(procedure, parse_assignments(assignments))
+        if resume is not None:
+            if out is not None or assignments or seed is not None:
+                raise Failure("--resume keeps the run's file, parameters and seed: "
+                              "leave out --out, --set and --seed", EXIT_BAD_INPUT)
+            proc, seed = resumable(resume, procedure)
+            out = resume
+        else:
+            proc = load_procedure(procedure, parse_assignments(assignments))
     except ProcedureError as exc:
         raise Failure(str(exc), EXIT_BAD_INPUT) from None
     if stream == EMBEDDED_STREAM and connect is not None:
@@ -158,6 +179,7 @@ def run_command(
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt) if in_main_thread else None
     store: RunStore | None = None
+    wall_start = time.perf_counter()
     try:
         with ExitStack() as stack:
             address = connect
@@ -166,15 +188,29 @@ def run_command(
                 address = emulator.control
                 if stream == EMBEDDED_STREAM:
                     stream = emulator.stream
-            rheo = stack.enter_context(Rheometer(address, timeout_s=timeout_s))
+            timed = TimedBackend(ZmqBackend(address, timeout_s=timeout_s))
+            rheo = stack.enter_context(Rheometer(timed))
             monitor = stack.enter_context(StreamMonitor(stream)) if stream else None
             bar = stack.enter_context(ProgressBar(proc.total_points, disable=quiet))
             runner = Runner(rheo, options=SamplerOptions(chunk_s=chunk_s), on_progress=bar)
             runner.prepare(proc, seed)
-            store = stack.enter_context(RunStore.create(out, metadata.collect(rheo, proc)))
-            outcome = runner.run(proc, store)
+            plan = None
+            if resume is not None:
+                store = stack.enter_context(RunStore.reopen(out))
+                plan = ResumePlan.from_file(store.file)
+            else:
+                info = metadata.collect(rheo, proc)
+                info["run_seed"] = -1 if seed is None else seed
+                top_sweeps = any(isinstance(step, Sweep) for step in proc.steps)
+                store = stack.enter_context(
+                    RunStore.create(out, info, root_table=top_sweeps or not proc.samples)
+                )
+            outcome = runner.run(proc, store, plan)
+            wall = time.perf_counter() - wall_start
             store.set_attrs(
-                lost_samples=outcome.lost_samples, **(monitor.summary() if monitor else {})
+                lost_samples=int(store.file.attrs.get("lost_samples", 0)) + outcome.lost_samples,
+                **session_attrs(store, outcome.sim_time_s, timed.split(wall)),
+                **(monitor.summary() if monitor else {}),
             )
     except KeyboardInterrupt:
         kept = store.n_points if store is not None else 0
@@ -182,14 +218,24 @@ def run_command(
         raise Failure(f"interrupted{where}", EXIT_INTERRUPTED) from None
     except InstrumentError as exc:
         raise Failure(_failed(str(exc), store, out)) from None
-    except (InstrumentTimeout, ProtocolError, LauncherError, StalledError, OSError) as exc:
+    except (InstrumentTimeout, ProtocolError, LauncherError, StalledError, StepError,
+            OSError) as exc:
         raise Failure(_failed(str(exc), store, out)) from None
     finally:
         if in_main_thread:
             signal.signal(signal.SIGTERM, previous)
-    click.echo(results_table(outcome.points))
+    if outcome.analysis is not None:
+        click.echo(fits_markdown(outcome.analysis))
+        click.echo(law_markdown(outcome.analysis))
+    else:
+        click.echo(results_table(outcome.points))
     lost = f" ({outcome.lost_samples} trace samples lost)" if outcome.lost_samples else ""
     click.echo(f"{len(outcome.points)} point(s) written to {out}{lost}")
+    click.echo(f"{outcome.sim_time_s:.0f} s of instrument time in {wall:.1f} s of wall time")
+
+
+main.add_command(report_command)
+main.add_command(export_command)
 
 
 def _failed(message: str, store: RunStore | None, out: Path) -> str:

@@ -25,6 +25,10 @@ from types import TracebackType
 import click
 
 PR_SET_PDEATHSIG = 1
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Set to 1 for the server unless already set: it is single-threaded, and a multi-threaded
+BLAS (the liquid's eigen-decomposition at every SCENE:LOAD) slows down ten- to twenty-fold
+when another process keeps the other core busy (0.3 s -> 5 to 8 s per load on 2 cores)."""
 _ENDPOINT = re.compile(r"^(control|stream)\s+(\S+://\S+)\s*$")
 
 
@@ -128,6 +132,8 @@ class EmbeddedEmulator:
             )
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
+        for name in BLAS_THREAD_VARIABLES:
+            env.setdefault(name, "1")
         self._process = subprocess.Popen(
             self.command(),
             stdin=subprocess.DEVNULL,

@@ -1,8 +1,9 @@
 """Procedure parameters: ``$name`` references in steps and ``--set key=value`` overrides.
 
-Parameters are the defaults in a procedure's ``parameters:`` mapping (nesting allowed). A step
-value that is the whole string ``$name`` or ``$group.name`` is replaced by the parameter; an
-override must name an existing parameter and keep the type of its default.
+Parameters are the defaults in a procedure's ``parameters:`` mapping (nesting allowed; a value
+may be a list of scalars, e.g. the surface fractions). A step value that is the whole string
+``$name`` or ``$group.name`` is replaced by the parameter; an override must name an existing
+parameter and keep the type of its default (for a list: of its items).
 """
 
 from __future__ import annotations
@@ -88,6 +89,12 @@ def _typed_like(default: Any, value: Any, where: Where) -> Any:
         raise where.fail(value, f"a number (like the default {default:g})")
     if isinstance(default, str):
         return value if isinstance(value, str) else str(value)
+    if isinstance(default, list):
+        if not isinstance(value, list):
+            raise where.fail(value, "a list like the default, e.g. [0.74, 0.76]")
+        if not default:
+            return list(value)
+        return [_typed_like(default[0], item, where.item(i)) for i, item in enumerate(value)]
     raise where.fail(value, "a parameter that holds a single value")
 
 

@@ -26,7 +26,7 @@ Tick = Callable[[float], None]
 """Called with the simulated time after every chunk (progress display)."""
 
 
-class _Series:
+class Series:
     """Rows of one point, grown chunk by chunk in a buffer that doubles (no quadratic copying)."""
 
     def __init__(self) -> None:
@@ -58,7 +58,7 @@ def apply_setpoint(rheo: Rheometer, sweep: Sweep, value: float) -> None:
 
 def _wait_steady(
     sampler: Sampler,
-    series: _Series,
+    series: Series,
     criterion: SteadyCriterion,
     column: int,
     t_start: float,
@@ -87,7 +87,7 @@ def _wait_steady(
 
 
 def _collect_until(
-    sampler: Sampler, series: _Series, t_end: float, period: float, tick: Tick | None
+    sampler: Sampler, series: Series, t_end: float, period: float, tick: Tick | None
 ) -> None:
     """Gather samples until one at or after ``t_end`` (half a period of slack)."""
     while True:
@@ -117,7 +117,7 @@ def measure_point(
     sampler.read()  # drop samples taken under the previous setpoint
     apply_setpoint(rheo, sweep, setpoint)
     t_start = rheo.time_s
-    series = _Series()
+    series = Series()
     status, t_steady = _wait_steady(sampler, series, criterion, column, t_start, period, tick)
     data = series.data
     if status == "steady" and t_steady is not None:

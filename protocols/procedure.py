@@ -27,7 +27,8 @@ import yaml
 
 from protocols.parameters import apply_overrides, parse_assignments, substitute
 from protocols.schema import NO_VALUE, Key, ProcedureError, Where, mapping, optional, text
-from protocols.steps import Step, Sweep, parse_step
+from protocols.step_schema import check_step_list, parse_step
+from protocols.steps import Analyse, Sample, Samples, Step, Sweep, step_name
 from protocols.yaml_loader import load_yaml
 
 __all__ = [
@@ -57,8 +58,30 @@ class Procedure:
 
     @property
     def total_points(self) -> int:
-        """Measuring points over all sweeps."""
-        return sum(step.points for step in self.steps if isinstance(step, Sweep))
+        """Measuring points over all sweeps (a measured sweep counts as its source's points)."""
+        return sum(_points(sample.steps) for sample in self.samples) + _points(self.steps)
+
+    @property
+    def samples(self) -> tuple[Sample, ...]:
+        """Every sample of every ``samples`` step, in order."""
+        return tuple(s for step in self.steps if isinstance(step, Samples) for s in step.samples)
+
+    @property
+    def analyse(self) -> Analyse | None:
+        """The (last) ``analyse`` step, if any."""
+        found = [step for step in self.steps if isinstance(step, Analyse)]
+        return found[-1] if found else None
+
+
+def _points(steps: tuple[Step, ...]) -> int:
+    counts: dict[str, int] = {}
+    for index, step in enumerate(steps):
+        if isinstance(step, Sweep):
+            count = step.count
+            if count is None:
+                count = counts.get(step.measured_from or "", 0)
+            counts[step_name(step, index)] = count
+    return sum(counts.values())
 
 
 def _parameters(value: Any, where: Where) -> dict[str, Any]:
@@ -71,8 +94,16 @@ def _parameters(value: Any, where: Where) -> dict[str, Any]:
             raise where.key(str(name)).fail(name, "a parameter name: letters, digits, _")
         if isinstance(item, dict):
             _parameters(item, where.key(name))
-        elif isinstance(item, list) or item is None:
-            raise where.key(name).fail(item, "a number, string or boolean (or a mapping of them)")
+        elif isinstance(item, list):
+            for index, entry in enumerate(item):
+                if isinstance(entry, dict | list) or entry is None:
+                    raise where.key(name).item(index).fail(
+                        entry, "a number, string or boolean (a list holds only those)"
+                    )
+        elif item is None:
+            raise where.key(name).fail(
+                item, "a number, string or boolean (or a list or mapping of them)"
+            )
     return value
 
 
@@ -141,6 +172,7 @@ def parse_procedure(
             raise ProcedureError(
                 exc.source, f"{exc.key_path} (from parameter {name})", exc.value, exc.allowed
             ) from None
+    check_step_list(steps, Where(source, "steps"))
     return Procedure(
         name=top["name"],
         description=top["description"].strip(),

@@ -33,7 +33,8 @@ class ProgressBar:
         self._last_refresh = now
         name = "Omega" if progress.control == "speed" else "M"
         unit = _UNITS.get(progress.control, "")
-        postfix = f"t={progress.sim_time_s:.1f} s"
+        postfix = f"{progress.label} " if progress.label else ""
+        postfix += f"t={progress.sim_time_s:.1f} s"
         if progress.control and math.isfinite(progress.setpoint):
             postfix += f", {name}={progress.setpoint:.4g} {unit}"
         self._bar.set_postfix_str(postfix, refresh=False)

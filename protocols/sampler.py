@@ -44,6 +44,8 @@ class Sampler:
         self.expected_seq: int | None = None
         self.lost_samples = 0
         self.last_time_s: float | None = None
+        self.sim_elapsed_s = 0.0
+        self._segment_time_s: float | None = None
         self._last_data_wall = time.monotonic()
         self._rate: float | None = None
 
@@ -62,6 +64,10 @@ class Sampler:
                 self.expected_seq = block.next_seq
         if len(block):
             self.last_time_s = float(block.data[-1, 0])
+            if self._segment_time_s is None:
+                self._segment_time_s = float(block.data[0, 0])
+            self.sim_elapsed_s += max(self.last_time_s - self._segment_time_s, 0.0)
+            self._segment_time_s = self.last_time_s
             self._last_data_wall = time.monotonic()
         elif time.monotonic() - self._last_data_wall > self.options.stall_s:
             raise StalledError(
@@ -69,6 +75,15 @@ class Sampler:
                 f"(clock {self.clock.value})"
             )
         return block.data
+
+    def resync(self) -> None:
+        """After SCENE:LOAD: time restarts and the FIFO was cleared, so forget the sequence
+        (the dropped samples belong to the old scene and are not counted as lost)."""
+        self.expected_seq = None
+        self.last_time_s = None
+        self._segment_time_s = 0.0
+        self._rate = None
+        self.read()
 
     def take(self, seconds: float) -> np.ndarray:
         """Let ``seconds`` of simulated time pass (at most one chunk or poll) and read."""

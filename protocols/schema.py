@@ -9,6 +9,7 @@ A checker is a callable ``check(value, where) -> value`` that returns the value 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -202,3 +203,26 @@ def optional(check: Checker) -> Checker:
         return None if value is None else check(value, where)
 
     return wrapped
+
+
+def number_list(item: Checker, *, non_empty: bool = True) -> Checker:
+    """A list whose items ``item`` accepts (a tuple is returned)."""
+
+    def check(value: Any, where: Where) -> tuple[Any, ...]:
+        if not isinstance(value, list | tuple) or (non_empty and not value):
+            raise where.fail(value, "a non-empty list of numbers, e.g. [1.0e-6, 2.0e-6]")
+        return tuple(item(entry, where.item(index)) for index, entry in enumerate(value))
+
+    return check
+
+
+def identifier(what: str = "a name") -> Checker:
+    """A group name: letters, digits, ``_``, ``-``, ``.`` (it becomes an HDF5 group)."""
+    allowed = f"{what}: letters, digits, _, - and . (no / or spaces)"
+
+    def check(value: Any, where: Where) -> str:
+        if not isinstance(value, str) or not re.match(r"^[A-Za-z0-9_.\-]+$", value):
+            raise where.fail(value, allowed)
+        return value
+
+    return check

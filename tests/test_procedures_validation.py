@@ -39,11 +39,14 @@ steps:
 
 
 def test_builtins_are_listed_and_valid() -> None:
-    assert "blank-flow-curve" in builtin_names()
+    assert {"blank-flow-curve", "preshear", "torque-steps", "blank", "paper"} <= set(
+        builtin_names()
+    )
+    assert "torque-flow-curve" not in builtin_names()  # folded into torque-steps
     for name in builtin_names():
         procedure = load_procedure(name)
         assert procedure.name == name
-        assert procedure.total_points > 0
+        assert procedure.total_points > 0 or any(isinstance(s, Hold) for s in procedure.steps)
 
 
 def test_blank_flow_curve_is_a_controlled_rate_log_ramp() -> None:

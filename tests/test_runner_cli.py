@@ -28,7 +28,8 @@ def test_no_reply_from_the_instrument_is_a_clean_failure() -> None:
 def test_unknown_procedure_names_the_builtins() -> None:
     result = CliRunner().invoke(main, ["run", "no-such-procedure"])
     assert result.exit_code == 2
-    assert "no such built-in procedure; built-ins: blank-flow-curve" in result.output
+    assert "no such built-in procedure; built-ins: blank, blank-flow-curve" in result.output
+    assert "paper" in result.output
 
 
 def test_stream_alone_needs_the_embedded_emulator() -> None:
