@@ -8,7 +8,7 @@ error queue.
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, lru_cache
 from importlib import metadata
 from pathlib import Path
 
@@ -30,12 +30,25 @@ def project_version() -> str:
 
 
 def build_liquid(scene: Scene) -> LiquidFlow:
-    """The liquid model of a scene's cell: a clean surface, or one that moves with a raft."""
-    geom = DoubleGapGeometry(**scene.geometry)
-    grid = LiquidGridSpec(**scene.numerics["liquid_grid"])
+    """The liquid model of a scene's cell: a clean surface, or one that moves with a raft.
+
+    Models are cached by cell, liquid, grid and surface: swapping between scenes of the same
+    cell (the paper's five rafts, the blank) reuses the eigendecomposition instead of
+    recomputing it at every SCENE:LOAD. The models are immutable once built.
+    """
     surface = "raft" if scene.raft_model == "bingham" else "free"
-    return LiquidFlow.double_gap(geom, scene.liquid["density_kg_m3"],
-                                 scene.liquid["viscosity_pa_s"], grid, surface=surface)
+    return _liquid_for(tuple(sorted(scene.geometry.items())), scene.liquid["density_kg_m3"],
+                       scene.liquid["viscosity_pa_s"],
+                       tuple(sorted(scene.numerics["liquid_grid"].items())), surface)
+
+
+@lru_cache(maxsize=4)
+def _liquid_for(geometry: tuple, density_kg_m3: float, viscosity_pa_s: float, grid: tuple,
+                surface: str) -> LiquidFlow:
+    liquid = LiquidFlow.double_gap(DoubleGapGeometry(**dict(geometry)), density_kg_m3,
+                                   viscosity_pa_s, LiquidGridSpec(**dict(grid)), surface=surface)
+    liquid.modal()
+    return liquid
 
 
 class Emulator:
