@@ -23,7 +23,7 @@ class Buffers:
         self.n_total = n_total
         self.P = np.zeros((n_total, P_COLS))
         self.A = np.zeros((n_total, 3))
-        self.ref = np.zeros((n_total, 2))
+        self.ref = np.zeros((n_total, 2), np.float32)
         self.ext = np.zeros((max(n_mobile, 1), 3))
         ncell = grid.n_r * grid.n_theta
         self.cell_of = np.zeros(n_total, np.int64)
@@ -37,19 +37,24 @@ class Buffers:
         self.rstart = np.zeros(n_total + 1, np.int64)
         self.ovl = np.zeros(max(n_mobile, 1))
         self.FO = np.zeros((max(n_mobile, 1), F_COLS))
+        self.uc = np.zeros((max(n_mobile, 1), 2))  # surface flow at each disk (u/r, spin)
         self.ke = np.zeros(max(n_mobile, 1))
         self.tw = np.zeros(max(n_total - n_mobile, 1))
         self.wst = np.zeros(4)
+        # visiting order of integrate: glued particles spread evenly among the disks
+        key = np.concatenate((np.arange(n_mobile) / max(n_mobile, 1),
+                              (np.arange(n_total - n_mobile) + 0.5) / max(n_total - n_mobile, 1)))
+        self.order = np.argsort(key, kind="stable").astype(np.int32)
         self._alloc_pairs(max(64, pairs_per_disk * n_mobile))
 
     def _alloc_pairs(self, cap: int) -> None:
         self.nbr = np.zeros(cap, np.int32)
         self.shift = np.zeros(cap, np.int8)
-        self.smeff = np.zeros(cap)
-        self.H = np.zeros((cap, H_COLS))
+        self.act = np.zeros(cap, np.int8)
+        self.H = np.zeros((H_COLS, cap))
         self.old_nbr = np.zeros(cap, np.int32)
-        self.old_H = np.zeros((cap, H_COLS))
-        self.rk = np.zeros(cap, np.int64)
+        self.old_H = np.zeros((H_COLS, cap))
+        self.rk = np.zeros(cap, np.int32)
         self.FJ = np.zeros((cap, F_COLS))
 
     @property
@@ -59,11 +64,14 @@ class Buffers:
     def grow(self) -> None:
         """Double the pair and candidate capacity, keeping the current list and history."""
         keep = self.n_pairs
-        old = (self.nbr, self.shift, self.smeff, self.H, self.rk, self.FJ)
+        old = (self.nbr, self.shift, self.act, self.H, self.rk, self.FJ)
         self._alloc_pairs(2 * self.nbr.size)
-        for new, prev in zip((self.nbr, self.shift, self.smeff, self.H, self.rk, self.FJ), old,
+        for new, prev in zip((self.nbr, self.shift, self.act, self.H, self.rk, self.FJ), old,
                              strict=True):
-            new[:keep] = prev[:keep]
+            if new.ndim == 2 and new.shape[0] == H_COLS:
+                new[:, :keep] = prev[:, :keep]
+            else:
+                new[:keep] = prev[:keep]
         width = 2 * self.tmp_j.shape[1]
         self.tmp_j = np.zeros((self.tmp_j.shape[0], width), np.int32)
         self.tmp_s = np.zeros((self.tmp_s.shape[0], width), np.int8)
@@ -71,5 +79,5 @@ class Buffers:
     def neighbour_args(self) -> tuple:
         """Arguments of neighbours.rebuild after (P, A, ref, n_mobile, prm, cos, sin, wall...)."""
         return (self.cell_of, self.cell_start, self.cell_list, self.tmp_j, self.tmp_s,
-                self.tmp_n, self.start, self.nbr, self.shift, self.smeff, self.H,
+                self.tmp_n, self.start, self.nbr, self.shift, self.act, self.H,
                 self.old_start, self.old_nbr, self.old_H, self.rstart, self.rk)

@@ -89,8 +89,9 @@ DEM_RAFT_FIELDS: tuple[Field, ...] = (
     Field("wall_backstop", "bool", default=True,
           note="smooth repulsive wall surface behind the glued particles that no disk "
                "centre can cross (REFERENCE.md: thicker walls or a backstop)"),
-    Field("neighbour_skin_frac", "float", default=0.15, minimum=0.01, maximum=1.0,
-          note="Verlet skin as a fraction of d; assumption tuned by the benchmark"),
+    Field("neighbour_skin_frac", "float", default=0.05, minimum=0.01, maximum=1.0,
+          note="Verlet skin as a fraction of d; tuned by the benchmark (rebuilds are rare at "
+               "rheometer speeds, so a thin skin pays)"),
     Field("max_overlap_stop_frac", "float", default=0.2, minimum=0.05, maximum=0.5,
           note="a run whose overlap exceeds this fraction of the pair diameter is "
                "stopped as unstable"),

@@ -60,11 +60,11 @@ def contact_coeffs(prm):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, smeff, ht, hr, dt, c):
+def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, inv_m_sum, ht, hr, dt, c):
     """Force on i and torques of one pair; returns (fx, fy, ti, tj, ht, hr, overlap, touch).
 
     dx, dy: centre of j minus centre of i (m); vrx, vry: v_i - v_j (m/s); wi, wj: spins
-    (rad/s); smeff: sqrt of the pair's effective mass (kg^0.5); ht, hr: spring history;
+    (rad/s); inv_m_sum: 1/m_i + 1/m_j (1/kg, 1/m_eff); ht, hr: spring history;
     c: tuple from contact_coeffs. ``overlap`` is delta (m, 0 when apart).
     """
     kn, ktr, gcoef, gtr, mu, mur, hertz, href, cohf, cohr, two_zeta, inv_kt = c
@@ -80,8 +80,9 @@ def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, smeff, ht, hr, dt, c):
     fcoh = cohf * rsum
     if delta <= 0.0:
         # within the capillary range but apart: attraction only, no spring history
-        fa = fcoh * (1.0 + delta / (cohr * rsum))
+        fa = fcoh + delta * (cohf / cohr)  # = F_c (1 - gap / (lambda d_ij)), no division
         return fa * nx, fa * ny, 0.0, 0.0, 0.0, 0.0, 0.0, False
+    smeff = 1.0 / math.sqrt(inv_m_sum)
     if hertz > 0.0:
         root = math.sqrt(delta / (href * rsum))
         k_sec = kn * root
@@ -101,9 +102,10 @@ def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, smeff, ht, hr, dt, c):
     xt = ht + vt * dt
     ft = -kt * xt - gt * vt
     fmax = mu * load
-    if abs(ft) > fmax:
-        ft = fmax if ft > 0.0 else -fmax
-        xt = -(ft + gt * vt) * inv_kt
+    # Coulomb cap without a branch (sticking and sliding alternate unpredictably)
+    ftc = min(max(ft, -fmax), fmax)
+    xt = xt if ftc == ft else -(ftc + gt * vt) * inv_kt
+    ft = ftc
     mr = 0.0
     xr = 0.0
     if mur > 0.0:

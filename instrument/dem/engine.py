@@ -10,8 +10,6 @@ snapshot. The sign convention of torques is about +z (counter-clockwise positive
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,6 +17,8 @@ from instrument.dem import layout as L
 from instrument.dem.buffers import Buffers
 from instrument.dem.config import DemConfig
 from instrument.dem.contact import damping_ratio
+from instrument.dem.errors import STATUS_TEXT, DemInstabilityError
+from instrument.dem.flow import U_GRID_POINTS, SurfaceVelocity, surface_grid
 from instrument.dem.geometry import (
     CellGrid,
     cutoff_m,
@@ -28,81 +28,15 @@ from instrument.dem.geometry import (
     spatial_order,
     wall_depth_m,
 )
+from instrument.dem.results import DemState, DemStepResult
 from instrument.dem.sizes import max_diameter_factor, sphere_inertia_kg_m2, sphere_mass_kg
 from instrument.dem.stepper import prime, run_steps
 from instrument.dem.timestep import choose_dt, contact_time_s
 from instrument.dem.walls import WallSet, build_walls, free_area_m2
 
-SurfaceVelocity = Callable[[np.ndarray], np.ndarray] | tuple[Sequence[float], Sequence[float]]
-U_GRID_POINTS = 129
 KIND_MOBILE, KIND_MOVING_WALL, KIND_FIXED_WALL = 0, 1, 2
 
-_STATUS_TEXT = {
-    L.ERR_OVERLAP: "largest overlap (fraction of the pair diameter)",
-    L.ERR_NONFINITE: "non-finite position, velocity or energy",
-    L.ERR_ESCAPED: "a disk centre crossed a wall surface (radius, m)",
-    L.ERR_SPEED: "a disk crossed more than 0.1 radius in one step (speed, m/s)",
-}
 
-
-class DemInstabilityError(RuntimeError):
-    """The DEM run blew up: carries the step, the time and the quantity that failed."""
-
-    def __init__(self, step: int, time_s: float, quantity: str, value: float) -> None:
-        self.step = step
-        self.time_s = time_s
-        self.quantity = quantity
-        self.value = value
-        super().__init__(
-            f"DEM run unstable at step {step} (t = {time_s:.6g} s): {quantity} = {value:.4g}; "
-            "reduce dt (dt_safety_factor), the wall speed, or the initial overlaps")
-
-
-@dataclass(frozen=True)
-class DemStepResult:
-    """Outcome of one ``advance``: torques in N·m on the full circumference (about +z)."""
-
-    wall_torque_n_m: float
-    wall_torque_end_n_m: float
-    fixed_wall_torque_end_n_m: float
-    kinetic_energy_j: float
-    max_overlap_frac: float
-    contact_count: int
-    time_s: float
-    steps: int
-    samples: np.ndarray
-
-
-@dataclass(frozen=True)
-class DemState:
-    """Snapshot of every particle (mobile disks first, then the moving and fixed walls)."""
-
-    time_s: float
-    positions_m: np.ndarray
-    velocities_m_s: np.ndarray
-    spins_rad_s: np.ndarray
-    radii_m: np.ndarray
-    ids: np.ndarray
-    kinds: np.ndarray
-    wall_angle_rad: float
-
-
-def _surface_grid(field: SurfaceVelocity | None, r0: float, r1: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """u_theta / r (1/s) and the liquid's local spin (1/2 vorticity, rad/s) on a grid
-    uniform in r^2 (the layout kernels.liquid_forces reads)."""
-    r = np.sqrt(np.linspace(r0 * r0, r1 * r1, U_GRID_POINTS))
-    if field is None:
-        u = np.zeros_like(r)
-    elif callable(field):
-        u = np.asarray(field(r), dtype=float) * np.ones_like(r)
-    else:
-        rr, uu = (np.asarray(a, dtype=float) for a in field)
-        u = np.interp(r, rr, uu)
-    if not np.all(np.isfinite(u)):
-        raise ValueError("surface velocity must be finite")
-    spin = 0.5 * (np.gradient(u, r) + u / r)
-    return np.ascontiguousarray(u / r), np.ascontiguousarray(spin)
 
 
 class DemRaft:
@@ -154,9 +88,11 @@ class DemRaft:
         self.contact_time_s = contact_time_s(cfg, m_min)
         self.dt_s, self.dt_limit_s = choose_dt(cfg, m_min, drag_rate)
         self.prm = self._parameters(skin)
-        self.ugrid, self.wgrid = _surface_grid(None, cfg.r_in_m, cfg.r_out_m)
+        self.ugrid, self.wgrid = surface_grid(None, cfg.r_in_m, cfg.r_out_m)
         self.time_s = 0.0
         self.omega = 0.0
+        self.has_ext = False  # external forces set (tests, later coupling)
+        self._field_set = False  # a non-zero surface flow is loaded
         self.ids = np.arange(n_tot, dtype=np.int64)
         self.free_area_m2 = free_area_m2(cfg.r_in_m, cfg.r_out_m, self.sector, walls)
         self._prime()
@@ -229,15 +165,13 @@ class DemRaft:
             status = prime(b.P, b.A, b.ref, b.ext, self.has_ext, self.iprm, self.prm,
                            self.cos_s, self.sin_s, self.wall_r, self.wall_th0, b.wst,
                            self.ugrid, self.wgrid, *b.neighbour_args(), b.FO, b.FJ, b.ovl,
-                           b.ke, b.tw, self.omega)
+                           b.ke, b.tw, b.order, b.uc, self.omega)
             if status == L.ERR_CAPACITY:
                 b.grow()
                 continue
             if status != L.OK:
-                raise DemInstabilityError(0, self.time_s, _STATUS_TEXT[status], math.nan)
+                raise DemInstabilityError(0, self.time_s, STATUS_TEXT[status], math.nan)
             return
-
-    has_ext = False
 
     # running ----------------------------------------------------------------------------
     @property
@@ -289,7 +223,7 @@ class DemRaft:
             raise ValueError(f"time step {dt:.4g} s is above the stability limit "
                              f"{self.dt_limit_s:.4g} s")
         if surface_velocity is not None or self._field_set:
-            self.ugrid, self.wgrid = _surface_grid(surface_velocity, self.cfg.r_in_m,
+            self.ugrid, self.wgrid = surface_grid(surface_velocity, self.cfg.r_in_m,
                                                    self.cfg.r_out_m)
             self._field_set = surface_velocity is not None
         every = nsteps if sample_every is None else max(1, int(sample_every))
@@ -305,7 +239,7 @@ class DemRaft:
                 nsteps - done, dt, self.omega, every, resume, self.time_s, b.P, b.A, b.ref,
                 b.ext, self.has_ext, self.iprm, self.prm, self.cos_s, self.sin_s, self.wall_r,
                 self.wall_th0, b.wst, self.ugrid, self.wgrid, *b.neighbour_args(), b.FO, b.FJ,
-                b.ovl, b.ke, b.tw, samples[nsamp:])
+                b.ovl, b.ke, b.tw, b.order, b.uc, samples[nsamp:])
             done += steps
             nsamp += ns
             torque_sum += b.wst[2]
@@ -315,7 +249,7 @@ class DemRaft:
                 resume = True
                 continue
             if status != L.OK:
-                raise DemInstabilityError(done, self.time_s, _STATUS_TEXT[status], bad)
+                raise DemInstabilityError(done, self.time_s, STATUS_TEXT[status], bad)
         rows = samples[:nsamp].copy()
         rows[:, L.S_TORQUE] *= self.torque_scale
         rows[:, L.S_TORQUE_FIXED] *= self.torque_scale
@@ -328,8 +262,6 @@ class DemRaft:
             max_overlap_frac=float(rows[:, L.S_OVERLAP].max()),
             contact_count=int(last[L.S_CONTACTS]),
             time_s=self.time_s, steps=nsteps, samples=rows)
-
-    _field_set = False
 
     # inspection -------------------------------------------------------------------------
     def state(self) -> DemState:

@@ -46,13 +46,19 @@ MODE_ACCEL, MODE_STEP, MODE_FINAL = 0, 1, 2
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, dt, prm, cos_s, sin_s):
+def pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, dt, prm, cos_s, sin_s):
     """Forces of all listed pairs: owner sums into FO, partner shares into FJ; history H.
+
+    ``act[k]`` is 1 while pair k is in range (or was at the last evaluation): a pair out of
+    range whose share is already zero is skipped after the distance test, which saves the
+    stores of most listed pairs. The pair's sqrt(effective mass) is computed on the fly.
 
     ``ovl[i]`` keeps the largest overlap fraction seen by owner i since it was last reset.
     Returns the number of pairs in contact.
     """
     c = contact_coeffs(prm)
+    grow = 1.0 + (c[9] if c[8] > 0.0 else 0.0)
+    rolling = c[5] > 0.0
     ncontact = 0
     for i in prange(n_mobile):
         xi = P[i, X]
@@ -61,7 +67,8 @@ def pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, dt, prm, 
         vyi = P[i, VY]
         wi = P[i, W]
         ri = P[i, RAD]
-        omax = ovl[i]
+        omax0 = ovl[i]
+        omax = omax0
         nc = 0
         sfx = 0.0
         sfy = 0.0
@@ -70,19 +77,34 @@ def pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, dt, prm, 
             j = nbr[k]
             xj = P[j, X]
             yj = P[j, Y]
-            vxj = P[j, VX]
-            vyj = P[j, VY]
             s = shift[k]
             if s != 0:
                 sn = s * sin_s
                 xj, yj = cos_s * xj - sn * yj, sn * xj + cos_s * yj
-                vxj, vyj = cos_s * vxj - sn * vyj, sn * vxj + cos_s * vyj
             dx = xj - xi
             dy = yj - yi
             rj = P[j, RAD]
+            r2 = dx * dx + dy * dy
+            reach = (ri + rj) * grow
+            if r2 >= reach * reach:
+                # fast path: apart and out of capillary range
+                if act[k]:
+                    FJ[k, FX] = 0.0
+                    FJ[k, FY] = 0.0
+                    FJ[k, TQ] = 0.0
+                    H[0, k] = 0.0
+                    H[1, k] = 0.0
+                    act[k] = 0
+                continue
+            act[k] = 1
+            vxj = P[j, VX]
+            vyj = P[j, VY]
+            if s != 0:
+                vxj, vyj = cos_s * vxj - sn * vyj, sn * vxj + cos_s * vyj
             fx, fy, ti, tj, ht, hr, ov, touch = pair_contact(
-                dx, dy, dx * dx + dy * dy, ri, rj, vxi - vxj, vyi - vyj, wi, P[j, W],
-                smeff[k], H[k, 0], H[k, 1], dt, c)
+                dx, dy, r2, ri, rj, vxi - vxj, vyi - vyj, wi, P[j, W],
+                P[i, INV_M] + P[j, INV_M], H[0, k],
+                H[1, k] if rolling else 0.0, dt, c)
             sfx += fx
             sfy += fy
             stq += ti
@@ -92,8 +114,9 @@ def pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, dt, prm, 
             FJ[k, FX] = -fx
             FJ[k, FY] = -fy
             FJ[k, TQ] = tj
-            H[k, 0] = ht
-            H[k, 1] = hr
+            H[0, k] = ht
+            if rolling:
+                H[1, k] = hr
             if touch:
                 nc += 1
                 if ov > omax * (ri + rj):
@@ -101,7 +124,8 @@ def pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, dt, prm, 
         FO[i, FX] = sfx
         FO[i, FY] = sfy
         FO[i, TQ] = stq
-        ovl[i] = omax
+        if omax > omax0:
+            ovl[i] = omax
         ncontact += nc
     return ncontact
 
@@ -125,36 +149,58 @@ def gather(i, n_mobile, FO, rstart, rk, FJ):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def liquid_forces(x, y, vx, vy, w, rad, prm, ugrid, wgrid):
-    """Drag (relative to the surface flow) and backstop force on one disk.
+def liquid_constants(prm):
+    """Constants of liquid_forces read once per kernel call."""
+    return (prm[U_R0], prm[U_DRINV], prm[U_N] - 1.0, prm[DRAG_C], prm[DRAG_ROT_C],
+            prm[R_BACK_IN], prm[R_BACK_OUT], prm[K_N], prm[BACKSTOP] > 0.0)
 
-    The flow is tabulated on a grid uniform in r^2 as u_theta(r) / r (``ugrid``, 1/s) and
-    the liquid's local spin (``wgrid``, rad/s), so that the drag needs neither a square
-    root nor a division: u e_theta = (u / r) (-y, x).
+
+@njit(cache=True, error_model="numpy", inline="always")
+def flow_at(x, y, lc, ugrid, wgrid):
+    """Surface flow at a point: (u_theta / r in 1/s, liquid spin in rad/s).
+
+    The flow is tabulated on a grid uniform in r^2 (``ugrid`` u/r, ``wgrid`` spin), so that
+    neither a square root nor a division is needed: u e_theta = (u / r) (-y, x).
     """
-    r2 = x * x + y * y
-    g = (r2 - prm[U_R0]) * prm[U_DRINV]
-    if g < 0.0:
-        g = 0.0
-    m = int(g)
-    nu2 = int(prm[U_N]) - 2
-    if m > nu2:
-        m = nu2
+    u0, uinv, gmax = lc[0], lc[1], lc[2]
+    g = min(max((x * x + y * y - u0) * uinv, 0.0), gmax)
+    m = min(int(g), int(gmax) - 1)
     f = g - m
-    if f > 1.0:
-        f = 1.0
-    uor = ugrid[m] + f * (ugrid[m + 1] - ugrid[m])
-    wf = wgrid[m] + f * (wgrid[m + 1] - wgrid[m])
-    zeta = prm[DRAG_C] * rad
+    ua = ugrid[m]
+    wa = wgrid[m]
+    return ua + f * (ugrid[m + 1] - ua), wa + f * (wgrid[m + 1] - wa)
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def sample_flow(P, n_mobile, prm, ugrid, wgrid, uc):
+    """Surface flow seen by each disk, uc[i] = (u/r, spin), at its current position.
+
+    Sampled at every neighbour build and at the start of every run: between builds a disk
+    moves less than half the skin, so the drag uses u at a radius off by at most skin/2
+    (relative error below (du/dr) skin / (2 u), ~1e-3 for the Couette flow of the cell).
+    """
+    lc = liquid_constants(prm)
+    for i in prange(n_mobile):
+        a, b = flow_at(P[i, X], P[i, Y], lc, ugrid, wgrid)
+        uc[i, 0] = a
+        uc[i, 1] = b
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def liquid_forces(x, y, vx, vy, w, rad, uor, wf, lc):
+    """Drag towards the surface flow (u/r ``uor``, spin ``wf``) and backstop on one disk."""
+    u0, uinv, gmax, drag_c, drag_rot_c, r_in, r_out, kn, backstop = lc
+    r2 = x * x + y * y
+    zeta = drag_c * rad
     fx = -zeta * (vx + uor * y)
     fy = -zeta * (vy - uor * x)
-    tq = -prm[DRAG_ROT_C] * rad * rad * rad * (w - wf)
-    if prm[BACKSTOP] > 0.0:
-        lo = prm[R_BACK_IN] + rad
-        hi = prm[R_BACK_OUT] - rad
+    tq = -drag_rot_c * rad * rad * rad * (w - wf)
+    if backstop:
+        lo = r_in + rad
+        hi = r_out - rad
         if r2 < lo * lo or r2 > hi * hi:
             r = math.sqrt(r2)
-            kr = prm[K_N] / r
+            kr = kn / r
             if r < lo:
                 fx += kr * (lo - r) * x
                 fy += kr * (lo - r) * y
@@ -165,8 +211,8 @@ def liquid_forces(x, y, vx, vy, w, rad, prm, ugrid, wgrid):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ, prm, ugrid,
-              wgrid, dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
+def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ, prm, uc, dt,
+              mode, record, ke, tw, omega, cw, sw, skin_half2, order):
     """Gather forces, add drag, update accelerations, then kick (and drift) every particle.
 
     mode: MODE_ACCEL (accelerations only), MODE_STEP (full kick + drift; the moving wall
@@ -174,11 +220,15 @@ def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ, p
     each disk at the integer time is written to ``ke``. Glued particles write the torque
     about the axis of the forces they receive into ``tw``. Returns how many disks moved more
     than half the skin since the last neighbour build (non-finite positions count too).
+    ``order`` visits the particles with the glued ones spread evenly among the disks, so that
+    the threads' shares of work are balanced.
     """
     n_total = P.shape[0]
     moved = 0
     half = 0.5 * dt
-    for i in prange(n_total):
+    lc = liquid_constants(prm)
+    for q in prange(n_total):
+        i = order[q]
         fx, fy, tq = gather(i, n_mobile, FO, rstart, rk, FJ)
         if i >= n_mobile:
             tw[i - n_mobile] = P[i, X] * fy - P[i, Y] * fx + tq
@@ -198,7 +248,7 @@ def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ, p
         vx = P[i, VX]
         vy = P[i, VY]
         w = P[i, W]
-        dfx, dfy, dtq = liquid_forces(x, y, vx, vy, w, P[i, RAD], prm, ugrid, wgrid)
+        dfx, dfy, dtq = liquid_forces(x, y, vx, vy, w, P[i, RAD], uc[i, 0], uc[i, 1], lc)
         fx += dfx
         fy += dfy
         tq += dtq
@@ -209,9 +259,10 @@ def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ, p
         ax = fx * P[i, INV_M]
         ay = fy * P[i, INV_M]
         aw = tq * P[i, INV_I]
-        A[i, 0] = ax
-        A[i, 1] = ay
-        A[i, 2] = aw
+        if mode != MODE_STEP:  # inside a run the next step recomputes them
+            A[i, 0] = ax
+            A[i, 1] = ay
+            A[i, 2] = aw
         if record:
             ux = vx + half * ax
             uy = vy + half * ay

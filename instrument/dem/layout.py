@@ -16,7 +16,8 @@ P_COLS = 8
 FX, FY, TQ = range(3)
 F_COLS = 3
 
-# pair history H[k, :]: tangential spring (m) and rolling spring (rad)
+# pair history H[:, k]: tangential spring (m) and rolling spring (rad), one row each so
+# that the rolling row is never touched when rolling resistance is off
 HT, HR = range(2)
 H_COLS = 2
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from instrument.dem.layout import (
@@ -26,7 +27,6 @@ from instrument.dem.layout import (
     GRID_NR,
     GRID_NT,
     GRID_R0,
-    INV_M,
     OK,
     RAD,
     SECTOR,
@@ -171,7 +171,7 @@ def find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, smeff, H,
+def _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, act, H,
                 old_start, old_nbr, old_H):
     for i in prange(n_mobile):
         base = start[i]
@@ -180,20 +180,20 @@ def _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, smeff, H,
             j = tmp_j[i, c]
             nbr[k] = j
             shift[k] = tmp_s[i, c]
-            smeff[k] = 1.0 / math.sqrt(P[i, INV_M] + P[j, INV_M])
+            act[k] = 1  # evaluated (and its partner share written) at the next step
             h0 = 0.0
             h1 = 0.0
             for q in range(old_start[i], old_start[i + 1]):
                 if old_nbr[q] == j:
-                    h0 = old_H[q, 0]
-                    h1 = old_H[q, 1]
+                    h0 = old_H[0, q]
+                    h1 = old_H[1, q]
                     break
-            H[k, 0] = h0
-            H[k, 1] = h1
+            H[0, k] = h0
+            H[1, k] = h1
 
 
 @njit(cache=True, error_model="numpy")
-def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H,
+def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
              old_start, old_nbr, old_H, rstart, rk):
     """CSR list from the candidates, history carried over, reverse list; returns pairs or -1."""
     n_total = P.shape[0]
@@ -205,11 +205,11 @@ def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H,
     npairs_old = start[n_mobile]
     old_start[:] = start
     old_nbr[:npairs_old] = nbr[:npairs_old]
-    old_H[:npairs_old, :] = H[:npairs_old, :]
+    old_H[:, :npairs_old] = H[:, :npairs_old]
     start[0] = 0
     for i in range(n_mobile):
         start[i + 1] = start[i] + tmp_n[i]
-    _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, smeff, H,
+    _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, act, H,
                 old_start, old_nbr, old_H)
     rstart[:] = 0
     for k in range(total):
@@ -227,7 +227,7 @@ def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H,
 
 @njit(cache=True, error_model="numpy")
 def rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, phi, omega,
-            cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H,
+            cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
             old_start, old_nbr, old_H, rstart, rk):
     """Full neighbour build (see module docstring); returns a status code from layout."""
     if wrap_mobile(P, A, n_mobile, prm[SECTOR], cos_s, sin_s) > 0:
@@ -237,10 +237,10 @@ def rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, phi, omega
     if find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
                   tmp_j, tmp_s, tmp_n) > 0:
         return ERR_CAPACITY
-    if assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H,
+    if assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
                 old_start, old_nbr, old_H, rstart, rk) < 0:
         return ERR_CAPACITY
     for i in range(P.shape[0]):
-        ref[i, 0] = P[i, X]
-        ref[i, 1] = P[i, Y]
+        ref[i, 0] = np.float32(P[i, X])
+        ref[i, 1] = np.float32(P[i, Y])
     return OK

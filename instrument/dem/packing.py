@@ -3,8 +3,7 @@
 REFERENCE.md: random sequential insertion cannot reach phi = 0.75. Instead the disks of the
 final size distribution are dropped at random positions with their radii shrunk to a
 surface fraction of 0.4, then grown in stages back to full size; after each growth stage the
-overlaps are relaxed by overdamped steepest descent on the harmonic overlap energy (each disk
-moves by ALPHA times the sum of its overlap vectors, walls and wall surfaces fixed). The
+harmonic overlap energy is minimised by FIRE (walls and wall surfaces fixed). The
 final relaxation runs until the largest overlap is below FINAL_TOLERANCE of the pair
 diameter or the iteration budget is spent; a packing left with an overlap above 1 % of d is
 refused (PackingError) rather than handed to the dynamics.
@@ -20,18 +19,20 @@ from numba import njit, prange
 
 from instrument.dem import layout as L
 from instrument.dem.config import PHI_MAX, PHI_MIN, DemConfig
-from instrument.dem.kernels import gather, liquid_forces, pair_forces
+from instrument.dem.kernels import gather, liquid_constants, liquid_forces, pair_forces
 from instrument.dem.neighbours import rebuild
 from instrument.dem.sizes import sample_diameters
 from instrument.dem.walls import WallSet, free_area_m2
 
-ALPHA = 0.2  # steepest-descent step (fraction of the overlap vector); < 1 / z for stability
 MAX_MOVE_FRAC = 0.1  # largest move of a disk per iteration (fraction of its radius)
+# FIRE parameters (Bitzek et al. 2006), time unit sqrt(m / k) with k = m = 1
+FIRE_DT0, FIRE_DT_MAX, FIRE_INC, FIRE_DEC = 0.05, 0.2, 1.1, 0.5
+FIRE_ALPHA0, FIRE_FALPHA, FIRE_NMIN = 0.1, 0.99, 5
 START_FRACTION = 0.4  # surface fraction of the shrunk random fill
 STAGES = 40
 STAGE_TOLERANCE = 2e-3
 STAGE_ITERATIONS = 300
-FINAL_TOLERANCE = 1e-4
+FINAL_TOLERANCE = 1e-3
 FINAL_ITERATIONS = 20000
 REFUSE_OVERLAP = 0.01
 
@@ -41,20 +42,51 @@ class PackingError(ValueError):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def _displace(P, ref, n_mobile, FO, rstart, rk, FJ, prm, ugrid, wgrid, alpha, skin_half2):
-    moved = 0
+def _fire_kick(P, n_mobile, FO, rstart, rk, FJ, prm, h, pw):
+    """v += F h (unit masses); per-disk power F.v, |F|^2 and |v|^2 into pw (summed serially)."""
+    lc = liquid_constants(prm)
     for i in prange(n_mobile):
         fx, fy, _ = gather(i, n_mobile, FO, rstart, rk, FJ)
-        bx, by, _ = liquid_forces(P[i, L.X], P[i, L.Y], 0.0, 0.0, 0.0, P[i, L.RAD], prm,
-                                  ugrid, wgrid)
-        dx = alpha * (fx + bx)
-        dy = alpha * (fy + by)
+        bx, by, _ = liquid_forces(P[i, L.X], P[i, L.Y], 0.0, 0.0, 0.0, P[i, L.RAD], 0.0, 0.0,
+                                  lc)
+        fx += bx
+        fy += by
+        vx = P[i, L.VX] + h * fx
+        vy = P[i, L.VY] + h * fy
+        P[i, L.VX] = vx
+        P[i, L.VY] = vy
+        pw[i, 0] = fx * vx + fy * vy
+        pw[i, 1] = fx * fx + fy * fy
+        pw[i, 2] = vx * vx + vy * vy
+        pw[i, 3] = fx
+        pw[i, 4] = fy
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _fire_drift(P, ref, n_mobile, pw, mix, scale, stop, h, skin_half2):
+    """FIRE velocity mixing v = (1 - a) v + a |v| F/|F| (or v = 0), then x += v h (capped)."""
+    moved = 0
+    for i in prange(n_mobile):
+        vx = P[i, L.VX]
+        vy = P[i, L.VY]
+        if stop:
+            vx = 0.0
+            vy = 0.0
+        else:
+            vx = (1.0 - mix) * vx + mix * scale * pw[i, 3]
+            vy = (1.0 - mix) * vy + mix * scale * pw[i, 4]
+        dx = h * vx
+        dy = h * vy
         cap = MAX_MOVE_FRAC * P[i, L.RAD]
         d2 = dx * dx + dy * dy
         if d2 > cap * cap:
             f = cap / math.sqrt(d2)
             dx *= f
             dy *= f
+            vx *= f
+            vy *= f
+        P[i, L.VX] = vx
+        P[i, L.VY] = vy
         x = P[i, L.X] + dx
         y = P[i, L.Y] + dy
         P[i, L.X] = x
@@ -67,31 +99,60 @@ def _displace(P, ref, n_mobile, FO, rstart, rk, FJ, prm, ugrid, wgrid, alpha, sk
 
 
 @njit(cache=True, error_model="numpy")
-def relax(P, A, ref, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid, wgrid, cell_of,
-          cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H, old_start,
-          old_nbr, old_H, rstart, rk, FO, FJ, ovl, alpha, tol, max_iter):
-    """Steepest descent on overlaps; returns (status, iterations, largest overlap fraction)."""
+def relax(P, A, ref, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, cell_of,
+          cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H, old_start,
+          old_nbr, old_H, rstart, rk, FO, FJ, ovl, pw, tol, max_iter):
+    """FIRE minimisation of the overlap energy (Bitzek et al. 2006, PRL 97:170201) in units
+    where k = 1 and m = 1; returns (status, iterations, largest overlap fraction)."""
     n_mobile = iprm[L.N_MOBILE]
     skin_half2 = (0.5 * prm[L.SKIN]) ** 2
+    h = FIRE_DT0
+    h_max = FIRE_DT_MAX
+    mix = FIRE_ALPHA0
+    positive = 0
+    for i in range(n_mobile):
+        P[i, L.VX] = 0.0
+        P[i, L.VY] = 0.0
     moved = 1
     omax = 0.0
     for it in range(max_iter):
         if moved > 0:
             status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, 0.0,
                              0.0, cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start,
-                             nbr, shift, smeff, H, old_start, old_nbr, old_H, rstart, rk)
+                             nbr, shift, act, H, old_start, old_nbr, old_H, rstart, rk)
             if status != L.OK:
                 return status, it, omax
         ovl[:] = 0.0
-        pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, 0.0, prm, cos_s,
+        pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, 0.0, prm, cos_s,
                     sin_s)
         omax = 0.0
         for i in range(n_mobile):
             omax = max(omax, ovl[i])
         if omax < tol:
-            return L.OK, it, omax
-        moved = _displace(P, ref, n_mobile, FO, rstart, rk, FJ, prm, ugrid, wgrid, alpha,
-                          skin_half2)
+            break
+        _fire_kick(P, n_mobile, FO, rstart, rk, FJ, prm, h, pw)
+        power = 0.0
+        f2 = 0.0
+        v2 = 0.0
+        for i in range(n_mobile):
+            power += pw[i, 0]
+            f2 += pw[i, 1]
+            v2 += pw[i, 2]
+        stop = power <= 0.0
+        scale = math.sqrt(v2 / f2) if f2 > 0.0 else 0.0
+        if stop:
+            h *= FIRE_DEC
+            mix = FIRE_ALPHA0
+            positive = 0
+        else:
+            positive += 1
+            if positive > FIRE_NMIN:
+                h = min(h * FIRE_INC, h_max)
+                mix *= FIRE_FALPHA
+        moved = _fire_drift(P, ref, n_mobile, pw, mix, scale, stop, h, skin_half2)
+    for i in range(n_mobile):
+        P[i, L.VX] = 0.0
+        P[i, L.VY] = 0.0
     return L.OK, max_iter, omax
 
 
@@ -133,18 +194,21 @@ def pack(cfg: DemConfig, walls: WallSet, rng: np.random.Generator
     s0 = math.sqrt(START_FRACTION / phi) if phi > START_FRACTION else 1.0
     sys_ = DemRaft(soft, xy, radii * s0, walls)
     b = sys_.buf
+    pw = np.zeros((radii.size, 5))
     omax = 0.0
     for k in range(1, STAGES + 1):
         last = k == STAGES
-        s = s0 + (1.0 - s0) * k / STAGES
+        # fraction grows fast first, then in ever finer steps towards the target
+        frac = START_FRACTION + (phi - START_FRACTION) * (1.0 - (1.0 - k / STAGES) ** 2)
+        s = math.sqrt(frac / phi) if phi > START_FRACTION else 1.0
         b.P[: radii.size, L.RAD] = radii * s
         tol = FINAL_TOLERANCE if last else STAGE_TOLERANCE
         budget = FINAL_ITERATIONS if last else STAGE_ITERATIONS
         while True:
             status, _, omax = relax(
                 b.P, b.A, b.ref, sys_.iprm, sys_.prm, sys_.cos_s, sys_.sin_s, sys_.wall_r,
-                sys_.wall_th0, b.wst, sys_.ugrid, sys_.wgrid, *b.neighbour_args(), b.FO, b.FJ,
-                b.ovl, ALPHA, tol, budget)
+                sys_.wall_th0, b.wst, *b.neighbour_args(), b.FO, b.FJ,
+                b.ovl, pw, tol, budget)
             if status == L.ERR_CAPACITY:
                 b.grow()
                 continue

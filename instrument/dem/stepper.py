@@ -22,6 +22,7 @@ from instrument.dem.kernels import (
     integrate,
     kick_drift,
     pair_forces,
+    sample_flow,
 )
 from instrument.dem.layout import (
     ERR_ESCAPED,
@@ -87,8 +88,8 @@ def check_sample(P, n_mobile, ovl, ke, prm, dt):
 @njit(cache=True, error_model="numpy")
 def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_ext, iprm,
               prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid, wgrid, cell_of, cell_start,
-              cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, smeff, H, old_start,
-              old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, samples):
+              cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H, old_start,
+              old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, order, uc, samples):
     """Advance ``nsteps`` steps of ``dt`` with the moving wall at ``omega`` (rad/s).
 
     ``wst`` holds [wall angle phi, phi at the last build, torque sum over these steps,
@@ -105,6 +106,7 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
     for m in range(wall_r.size):
         wall_rmax = max(wall_rmax, wall_r[m])
     moved = 0
+    sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
     if resume:
         moved = 1
     else:
@@ -117,21 +119,21 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
         if moved > 0 or wall_rmax * abs(wst[0] - wst[1]) > 0.5 * prm[SKIN]:
             status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0,
                              wst[0], omega, cell_of, cell_start, cell_list, tmp_j, tmp_s,
-                             tmp_n, start, nbr, shift, smeff, H, old_start, old_nbr, old_H,
+                             tmp_n, start, nbr, shift, act, H, old_start, old_nbr, old_H,
                              rstart, rk)
             if status != OK:
                 wst[2] = torque_sum
                 return status, step, nsamp, 0.0
             wst[1] = wst[0]
             wst[3] += 1.0
-        ncontact = pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, dt, prm,
+            sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
+        ncontact = pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, dt, prm,
                                cos_s, sin_s)
         final = step == nsteps - 1
         record = final or (step + 1) % sample_every == 0
         mode = MODE_FINAL if final else MODE_STEP
         moved = integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ,
-                          prm, ugrid, wgrid, dt, mode, record, ke, tw, omega, cw, sw,
-                          skin_half2)
+                          prm, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2, order)
         tq_move = 0.0
         for m in range(n_moving):
             tq_move += tw[m]
@@ -163,17 +165,19 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
 @njit(cache=True, error_model="numpy")
 def prime(P, A, ref, ext, has_ext, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid,
           wgrid, cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
-          smeff, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, omega):
+          act, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, order, uc,
+          omega):
     """Neighbour build and accelerations at the current state (no motion); returns status."""
     n_mobile = iprm[N_MOBILE]
     status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, wst[0], omega,
                      cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
-                     smeff, H, old_start, old_nbr, old_H, rstart, rk)
+                     act, H, old_start, old_nbr, old_H, rstart, rk)
     if status != OK:
         return status
     wst[1] = wst[0]
-    pair_forces(P, n_mobile, start, nbr, shift, smeff, H, FO, FJ, ovl, 0.0, prm, cos_s,
+    sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
+    pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, 0.0, prm, cos_s,
                 sin_s)
-    integrate(P, A, ref, ext, has_ext, n_mobile, iprm[N_MOVING], FO, rstart, rk, FJ, prm,
-              ugrid, wgrid, 0.0, MODE_ACCEL, True, ke, tw, omega, 1.0, 0.0, 1.0)
+    integrate(P, A, ref, ext, has_ext, n_mobile, iprm[N_MOVING], FO, rstart, rk, FJ, prm, uc,
+              0.0, MODE_ACCEL, True, ke, tw, omega, 1.0, 0.0, 1.0, order)
     return OK
