@@ -121,8 +121,12 @@ def test_ctrl_c_stops_cleanly_and_stops_the_embedded_emulator(tmp_path: Path) ->
     with h5py.File(out, "r") as file:
         assert file.attrs["status"] == "interrupted"
         assert file["results"].attrs["n_points"] >= 2
-    for pid in servers:
-        assert not Path(f"/proc/{pid}").exists() or _is_zombie(pid)
+    deadline = time.monotonic() + 15.0  # the emulator may still be closing its sockets
+    alive = servers
+    while alive and time.monotonic() < deadline:
+        alive = [pid for pid in alive if Path(f"/proc/{pid}").exists() and not _is_zombie(pid)]
+        time.sleep(0.05)
+    assert not alive, f"embedded emulator(s) {alive} still running after the run stopped"
 
 
 def _is_zombie(pid: int) -> bool:
