@@ -16,7 +16,6 @@ import statistics
 import sys
 import tempfile
 import time
-from collections import defaultdict
 from pathlib import Path
 
 import click
@@ -24,41 +23,14 @@ import click
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from drivers import Mode, Rheometer  # noqa: E402
-from drivers.transport import Backend, Reply, ZmqBackend  # noqa: E402
+from drivers.transport import ZmqBackend  # noqa: E402
 from protocols import metadata  # noqa: E402
 from protocols.launcher import EmbeddedEmulator  # noqa: E402
 from protocols.procedure import load_procedure  # noqa: E402
 from protocols.runner import Runner  # noqa: E402
 from protocols.sampler import SamplerOptions  # noqa: E402
 from protocols.store import RunStore  # noqa: E402
-
-
-class TimedBackend:
-    """Wraps a backend and sums the wall time of each kind of request."""
-
-    def __init__(self, inner: Backend) -> None:
-        self.inner = inner
-        self.address = inner.address
-        self.seconds: dict[str, float] = defaultdict(float)
-        self.count: dict[str, int] = defaultdict(int)
-
-    def query(
-        self, command: str, *, timeout_s: float | None = None, retries: int | None = None
-    ) -> Reply:
-        head = command.split()[0].upper()
-        start = time.perf_counter()
-        try:
-            return self.inner.query(command, timeout_s=timeout_s, retries=retries)
-        finally:
-            self.seconds[head] += time.perf_counter() - start
-            self.count[head] += 1
-
-    def close(self) -> None:
-        self.inner.close()
-
-    def reset(self) -> None:
-        self.seconds.clear()
-        self.count.clear()
+from protocols.timing import TimedBackend  # noqa: E402
 
 
 def round_trip_s(rheo: Rheometer, n: int = 300) -> float:

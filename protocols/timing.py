@@ -39,6 +39,11 @@ class TimedBackend:
         """Close the wrapped backend."""
         self.inner.close()
 
+    def reset(self) -> None:
+        """Forget the times and counts so far."""
+        self.seconds.clear()
+        self.count.clear()
+
     def split(self, wall_s: float) -> dict[str, object]:
         """Wall seconds: in SYST:ADV (instrument physics + its round trips), in SCENE:LOAD,
         in the other requests (wire), and the rest (client); with request counts."""

@@ -65,10 +65,13 @@ class Server:
         self.state = state or ServerState()
         self.state.sinks.append(self._publish)
         self._stopping = False
+        self._subscriptions: set[bytes] = set()
         self._context = zmq.Context()
         try:
             self._control = self._socket(zmq.ROUTER, control, {zmq.MAXMSGSIZE: MAX_MESSAGE_BYTES})
-            self._stream = self._socket(zmq.PUB, stream, {zmq.SNDHWM: PUB_HWM})
+            # XPUB: a PUB that also hears subscriptions, so that samples are encoded only
+            # while somebody listens (encoding them costs as much as the physics in LOCKSTEP)
+            self._stream = self._socket(zmq.XPUB, stream, {zmq.SNDHWM: PUB_HWM})
         except zmq.ZMQError:
             self._context.destroy(linger=0)
             raise
@@ -158,7 +161,22 @@ class Server:
         self.clock.chunk_done(dt, time.perf_counter() - started)
 
     # ------------------------------------------------------------------ stream
+    def _has_listeners(self) -> bool:
+        """Read pending (un)subscriptions; True if one of them matches the topic."""
+        while True:
+            try:
+                event = self._stream.recv(zmq.NOBLOCK)
+            except zmq.Again:
+                break
+            if event[:1] == b"\x01":
+                self._subscriptions.add(event[1:])
+            elif event[:1] == b"\x00":
+                self._subscriptions.discard(event[1:])
+        return any(STREAM_TOPIC.startswith(prefix) for prefix in self._subscriptions)
+
     def _publish(self, first_seq: int, rows: np.ndarray) -> None:
+        if not self._has_listeners():
+            return
         rheometer = self.emulator.rheometer
         motor = "ON" if rheometer.motor_on else "OFF"
         mode = str(rheometer.mode)
