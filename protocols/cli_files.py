@@ -55,7 +55,7 @@ def _info(file: h5py.File, path: Path) -> dict[str, object]:
 @click.option("--out", "folder", type=click.Path(file_okay=False, path_type=Path),
               help="Folder for the figures and summary.md (default: RUN_report next to RUN).")
 def report_command(run: Path, folder: Path | None) -> None:
-    """Draw the paper's fig. 1b and 3a-c (PNG, PDF) and write summary.md for RUN."""
+    """Draw the paper's figures 1b and 3a-c (PNG, PDF) and write summary.md for RUN."""
     from protocols.figures import draw_all  # matplotlib: only when asked for
     from protocols.summary import summary_markdown
 
