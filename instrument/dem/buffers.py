@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from instrument.dem.geometry import CellGrid
-from instrument.dem.layout import F_COLS, H_COLS, P_COLS
+from instrument.dem.layout import F_COLS, FJ_COLS, H_COLS, P_COLS
 
 
 class Buffers:
@@ -36,7 +36,7 @@ class Buffers:
         self.old_start = np.zeros(n_mobile + 1, np.int64)
         self.rstart = np.zeros(n_total + 1, np.int64)
         self.ovl = np.zeros(max(n_mobile, 1))
-        self.FO = np.zeros((max(n_mobile, 1), F_COLS))
+        self.FO = np.zeros((n_total, F_COLS))  # glued rows: partner shares only
         self.uc = np.zeros((max(n_mobile, 1), 2))  # surface flow at each disk (u/r, spin)
         self.ke = np.zeros(max(n_mobile, 1))
         self.tw = np.zeros(max(n_total - n_mobile, 1))
@@ -55,7 +55,7 @@ class Buffers:
         self.old_nbr = np.zeros(cap, np.int32)
         self.old_H = np.zeros((H_COLS, cap))
         self.rk = np.zeros(cap, np.int32)
-        self.FJ = np.zeros((cap, F_COLS))
+        self.FJ = np.zeros((cap, FJ_COLS))
 
     @property
     def n_pairs(self) -> int:

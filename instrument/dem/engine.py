@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from instrument.dem import layout as L
@@ -239,7 +240,8 @@ class DemRaft:
                 nsteps - done, dt, self.omega, every, resume, self.time_s, b.P, b.A, b.ref,
                 b.ext, self.has_ext, self.iprm, self.prm, self.cos_s, self.sin_s, self.wall_r,
                 self.wall_th0, b.wst, self.ugrid, self.wgrid, *b.neighbour_args(), b.FO, b.FJ,
-                b.ovl, b.ke, b.tw, b.order, b.uc, samples[nsamp:])
+                b.ovl, b.ke, b.tw, b.order, b.uc, samples[nsamp:],
+                numba.get_num_threads() == 1)
             done += steps
             nsamp += ns
             torque_sum += b.wst[2]

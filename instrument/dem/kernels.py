@@ -15,6 +15,7 @@ a run the closing and opening half kicks of consecutive steps are fused into one
 from __future__ import annotations
 
 import math
+import types
 
 from numba import njit, prange
 
@@ -23,6 +24,7 @@ from instrument.dem.layout import (
     BACKSTOP,
     DRAG_C,
     DRAG_ROT_C,
+    FJ_PARTNER,
     FX,
     FY,
     INV_I,
@@ -46,8 +48,12 @@ MODE_ACCEL, MODE_STEP, MODE_FINAL = 0, 1, 2
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, dt, prm, cos_s, sin_s):
+def pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ, ovl, dt, prm, cos_s,
+                sin_s):
     """Forces of all listed pairs: owner sums into FO, partner shares into FJ; history H.
+
+    The share of pair k goes to slot ``rk[k]`` of FJ, its place in the reverse list (pairs
+    grouped by partner), so that the gather reads each partner's shares contiguously.
 
     ``act[k]`` is 1 while pair k is in range (or was at the last evaluation): a pair out of
     range whose share is already zero is skipped after the distance test, which saves the
@@ -89,9 +95,11 @@ def pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, dt, prm, co
             if r2 >= reach * reach:
                 # fast path: apart and out of capillary range
                 if act[k]:
-                    FJ[k, FX] = 0.0
-                    FJ[k, FY] = 0.0
-                    FJ[k, TQ] = 0.0
+                    q = rk[k]
+                    FJ[q, FX] = 0.0
+                    FJ[q, FY] = 0.0
+                    FJ[q, TQ] = 0.0
+                    FJ[q, FJ_PARTNER] = j
                     H[0, k] = 0.0
                     H[1, k] = 0.0
                     act[k] = 0
@@ -111,9 +119,11 @@ def pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, dt, prm, co
             if s != 0:
                 sn = -s * sin_s
                 fx, fy = cos_s * fx - sn * fy, sn * fx + cos_s * fy
-            FJ[k, FX] = -fx
-            FJ[k, FY] = -fy
-            FJ[k, TQ] = tj
+            q = rk[k]
+            FJ[q, FX] = -fx
+            FJ[q, FY] = -fy
+            FJ[q, TQ] = tj
+            FJ[q, FJ_PARTNER] = j
             H[0, k] = ht
             if rolling:
                 H[1, k] = hr
@@ -131,7 +141,7 @@ def pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, dt, prm, co
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def gather(i, n_mobile, FO, rstart, rk, FJ):
+def gather(i, n_mobile, FO, rstart, FJ):
     """Total pair force and torque on particle i: its own pairs, then its partners' in order."""
     fx = 0.0
     fy = 0.0
@@ -141,10 +151,9 @@ def gather(i, n_mobile, FO, rstart, rk, FJ):
         fy = FO[i, FY]
         tq = FO[i, TQ]
     for q in range(rstart[i], rstart[i + 1]):
-        k = rk[q]
-        fx += FJ[k, FX]
-        fy += FJ[k, FY]
-        tq += FJ[k, TQ]
+        fx += FJ[q, FX]
+        fy += FJ[q, FY]
+        tq += FJ[q, TQ]
     return fx, fy, tq
 
 
@@ -211,7 +220,7 @@ def liquid_forces(x, y, vx, vy, w, rad, uor, wf, lc):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ, prm, uc, dt,
+def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, prm, uc, dt,
               mode, record, ke, tw, omega, cw, sw, skin_half2, order):
     """Gather forces, add drag, update accelerations, then kick (and drift) every particle.
 
@@ -229,7 +238,19 @@ def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ, p
     lc = liquid_constants(prm)
     for q in prange(n_total):
         i = order[q]
-        fx, fy, tq = gather(i, n_mobile, FO, rstart, rk, FJ)
+        # gather() written out: an array passed to an inlined helper costs an atomic
+        # incref/decref pair per call in the serial twin (parfor lowering prunes them)
+        fx = 0.0
+        fy = 0.0
+        tq = 0.0
+        if i < n_mobile:
+            fx = FO[i, FX]
+            fy = FO[i, FY]
+            tq = FO[i, TQ]
+        for p in range(rstart[i], rstart[i + 1]):
+            fx += FJ[p, FX]
+            fy += FJ[p, FY]
+            tq += FJ[p, TQ]
         if i >= n_mobile:
             tw[i - n_mobile] = P[i, X] * fy - P[i, Y] * fx + tq
             if i < n_mobile + n_moving and mode == MODE_STEP:
@@ -290,6 +311,109 @@ def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ, p
     return moved
 
 
+INTEGRATE_BLOCKS = 16
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_serial(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, prm, uc,
+                     dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
+    """One thread: integrate() with the partner shares summed in one flat pass.
+
+    mode: MODE_ACCEL (accelerations only), MODE_STEP (full kick + drift; the moving wall
+    turns by omega dt), MODE_FINAL (closing half kick). With ``record`` the kinetic energy of
+    each disk at the integer time is written to ``ke``. Glued particles write the torque
+    about the axis of the forces they receive into ``tw``. Returns how many disks moved more
+    than half the skin since the last neighbour build (non-finite positions count too).
+
+    Same arithmetic in the same order as integrate(), hence bit-identical results. The
+    particles are taken in blocks of consecutive indices. A block first adds the
+    partner shares of its particles to FO (its rows of FJ are contiguous: one flat pass, in
+    reverse-list order, no per-particle loop whose variable length defeats branch
+    prediction), then integrates them. FO then holds the total pair force.
+    """
+    n_glued = P.shape[0] - n_mobile
+    moved = 0
+    half = 0.5 * dt
+    lc = liquid_constants(prm)
+    for blk in range(2 * INTEGRATE_BLOCKS):
+        h = blk >> 1
+        base = n_mobile if blk & 1 else 0
+        count = n_glued if blk & 1 else n_mobile
+        b0 = base + count * h // INTEGRATE_BLOCKS
+        b1 = base + count * (h + 1) // INTEGRATE_BLOCKS
+        for g in range(max(b0, n_mobile), b1):  # glued rows: no owned pairs
+            FO[g, FX] = 0.0
+            FO[g, FY] = 0.0
+            FO[g, TQ] = 0.0
+        for q in range(rstart[b0], rstart[b1]):
+            j = int(FJ[q, FJ_PARTNER])
+            FO[j, FX] += FJ[q, FX]
+            FO[j, FY] += FJ[q, FY]
+            FO[j, TQ] += FJ[q, TQ]
+        for i in range(b0, b1):
+            fx = FO[i, FX]
+            fy = FO[i, FY]
+            tq = FO[i, TQ]
+            if i >= n_mobile:
+                tw[i - n_mobile] = P[i, X] * fy - P[i, Y] * fx + tq
+                if i < n_mobile + n_moving and mode == MODE_STEP:
+                    gx = P[i, X]
+                    gy = P[i, Y]
+                    xn = cw * gx - sw * gy
+                    yn = sw * gx + cw * gy
+                    P[i, X] = xn
+                    P[i, Y] = yn
+                    P[i, VX] = -omega * yn
+                    P[i, VY] = omega * xn
+                    P[i, W] = omega
+                continue
+            x = P[i, X]
+            y = P[i, Y]
+            vx = P[i, VX]
+            vy = P[i, VY]
+            w = P[i, W]
+            dfx, dfy, dtq = liquid_forces(x, y, vx, vy, w, P[i, RAD], uc[i, 0], uc[i, 1], lc)
+            fx += dfx
+            fy += dfy
+            tq += dtq
+            if has_ext:
+                fx += ext[i, 0]
+                fy += ext[i, 1]
+                tq += ext[i, 2]
+            ax = fx * P[i, INV_M]
+            ay = fy * P[i, INV_M]
+            aw = tq * P[i, INV_I]
+            if mode != MODE_STEP:  # inside a run the next step recomputes them
+                A[i, 0] = ax
+                A[i, 1] = ay
+                A[i, 2] = aw
+            if record:
+                ux = vx + half * ax
+                uy = vy + half * ay
+                uw = w + half * aw
+                ke[i] = 0.5 * ((ux * ux + uy * uy) / P[i, INV_M] + uw * uw / P[i, INV_I])
+            if mode == MODE_STEP:
+                vx += dt * ax
+                vy += dt * ay
+                w += dt * aw
+                x += dt * vx
+                y += dt * vy
+                P[i, X] = x
+                P[i, Y] = y
+                P[i, VX] = vx
+                P[i, VY] = vy
+                P[i, W] = w
+                ddx = x - ref[i, 0]
+                ddy = y - ref[i, 1]
+                if not (ddx * ddx + ddy * ddy <= skin_half2):
+                    moved += 1
+            elif mode == MODE_FINAL:
+                P[i, VX] = vx + half * ax
+                P[i, VY] = vy + half * ay
+                P[i, W] = w + half * aw
+    return moved
+
+
 @njit(parallel=True, cache=True, error_model="numpy")
 def kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2):
     """Opening half kick and drift of a run; the moving wall turns by omega dt."""
@@ -321,3 +445,23 @@ def kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2):
         if not (ddx * ddx + ddy * ddy <= skin_half2):
             moved += 1
     return moved
+
+
+def _serial_twin(kernel):
+    """A copy of a parallel kernel compiled without ``parallel`` (its prange runs as range).
+
+    With one thread a parallel region still pays the fork/join of the threading layer (a few
+    us per region, two regions per step); the twin runs the same loop body inline. The body
+    has no floating-point reduction across particles, so both give bit-identical results.
+    A distinct qualname keeps the two apart in numba's on-disk cache.
+    """
+    f = kernel.py_func
+    g = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial", f.__defaults__,
+                           f.__closure__)
+    g.__qualname__ = f.__qualname__ + "_serial"
+    g.__doc__ = f.__doc__
+    return njit(cache=True, error_model="numpy")(g)
+
+
+pair_forces_serial = _serial_twin(pair_forces)
+kick_drift_serial = _serial_twin(kick_drift)

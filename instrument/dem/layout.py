@@ -11,10 +11,16 @@ from __future__ import annotations
 X, Y, VX, VY, W, RAD, INV_M, INV_I = range(8)
 P_COLS = 8
 
-# force rows: FO[i, :] the sum over the pairs that disk i owns, FJ[k, :] the force of pair k
-# on its partner j (in j's frame, seam rotation applied) and the torque on j
+# force rows: FO[i, :] the sum over the pairs that disk i owns (n_total rows: the serial
+# integrator adds the partner shares in place), FJ[rk[k], :] the force of pair k on its
+# partner j (in j's frame, seam rotation applied) and the torque on j, stored at the pair's
+# slot in the reverse list so that each particle's shares are contiguous
 FX, FY, TQ = range(3)
 F_COLS = 3
+# FJ rows carry a fourth column: the partner's index (as a float), written with the share,
+# so that the integrator sums all shares in one flat pass without a per-particle inner loop
+FJ_PARTNER = 3
+FJ_COLS = 4
 
 # pair history H[:, k]: tangential spring (m) and rolling spring (rad), one row each so
 # that the rolling row is never touched when rolling resistance is off

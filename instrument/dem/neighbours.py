@@ -220,7 +220,7 @@ def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
     for i in range(n_mobile):
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            rk[fill[j]] = k
+            rk[k] = fill[j]  # slot of pair k's partner share in the reverse list
             fill[j] += 1
     return total
 

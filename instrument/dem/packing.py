@@ -42,11 +42,11 @@ class PackingError(ValueError):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def _fire_kick(P, n_mobile, FO, rstart, rk, FJ, prm, h, pw):
+def _fire_kick(P, n_mobile, FO, rstart, FJ, prm, h, pw):
     """v += F h (unit masses); per-disk power F.v, |F|^2 and |v|^2 into pw (summed serially)."""
     lc = liquid_constants(prm)
     for i in prange(n_mobile):
-        fx, fy, _ = gather(i, n_mobile, FO, rstart, rk, FJ)
+        fx, fy, _ = gather(i, n_mobile, FO, rstart, FJ)
         bx, by, _ = liquid_forces(P[i, L.X], P[i, L.Y], 0.0, 0.0, 0.0, P[i, L.RAD], 0.0, 0.0,
                                   lc)
         fx += bx
@@ -123,14 +123,14 @@ def relax(P, A, ref, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, cell_of,
             if status != L.OK:
                 return status, it, omax
         ovl[:] = 0.0
-        pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, 0.0, prm, cos_s,
+        pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ, ovl, 0.0, prm, cos_s,
                     sin_s)
         omax = 0.0
         for i in range(n_mobile):
             omax = max(omax, ovl[i])
         if omax < tol:
             break
-        _fire_kick(P, n_mobile, FO, rstart, rk, FJ, prm, h, pw)
+        _fire_kick(P, n_mobile, FO, rstart, FJ, prm, h, pw)
         power = 0.0
         f2 = 0.0
         v2 = 0.0

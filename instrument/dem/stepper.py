@@ -20,8 +20,11 @@ from instrument.dem.kernels import (
     MODE_FINAL,
     MODE_STEP,
     integrate,
+    integrate_serial,
     kick_drift,
+    kick_drift_serial,
     pair_forces,
+    pair_forces_serial,
     sample_flow,
 )
 from instrument.dem.layout import (
@@ -89,13 +92,15 @@ def check_sample(P, n_mobile, ovl, ke, prm, dt):
 def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_ext, iprm,
               prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid, wgrid, cell_of, cell_start,
               cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H, old_start,
-              old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, order, uc, samples):
+              old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, order, uc, samples, serial):
     """Advance ``nsteps`` steps of ``dt`` with the moving wall at ``omega`` (rad/s).
 
     ``wst`` holds [wall angle phi, phi at the last build, torque sum over these steps,
     neighbour builds so far].
     Returns (status, steps done, samples written, bad value). ``resume`` skips the opening
     half kick when a previous call stopped for more list capacity (state at a half step).
+    ``serial`` (one thread) runs the serial twins of the per-step kernels: same results,
+    without a parallel region's fork/join per kernel call.
     """
     n_mobile = iprm[N_MOBILE]
     n_moving = iprm[N_MOVING]
@@ -109,8 +114,12 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
     sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
     if resume:
         moved = 1
+    elif serial:
+        moved = kick_drift_serial(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw,
+                                  skin_half2)
     else:
         moved = kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2)
+    if not resume:
         wst[0] += omega * dt
     nsamp = 0
     torque_sum = 0.0
@@ -127,13 +136,21 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
             wst[1] = wst[0]
             wst[3] += 1.0
             sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
-        ncontact = pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, dt, prm,
-                               cos_s, sin_s)
         final = step == nsteps - 1
         record = final or (step + 1) % sample_every == 0
         mode = MODE_FINAL if final else MODE_STEP
-        moved = integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, rk, FJ,
-                          prm, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2, order)
+        if serial:
+            ncontact = pair_forces_serial(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ,
+                                          ovl, dt, prm, cos_s, sin_s)
+            moved = integrate_serial(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart,
+                                     FJ, prm, uc, dt, mode, record, ke, tw, omega, cw, sw,
+                                     skin_half2)
+        else:
+            ncontact = pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ, ovl,
+                                   dt, prm, cos_s, sin_s)
+            moved = integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ,
+                              prm, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2,
+                              order)
         tq_move = 0.0
         for m in range(n_moving):
             tq_move += tw[m]
@@ -176,8 +193,8 @@ def prime(P, A, ref, ext, has_ext, iprm, prm, cos_s, sin_s, wall_r, wall_th0, ws
         return status
     wst[1] = wst[0]
     sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
-    pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, FJ, ovl, 0.0, prm, cos_s,
+    pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ, ovl, 0.0, prm, cos_s,
                 sin_s)
-    integrate(P, A, ref, ext, has_ext, n_mobile, iprm[N_MOVING], FO, rstart, rk, FJ, prm, uc,
+    integrate(P, A, ref, ext, has_ext, n_mobile, iprm[N_MOVING], FO, rstart, FJ, prm, uc,
               0.0, MODE_ACCEL, True, ke, tw, omega, 1.0, 0.0, 1.0, order)
     return OK
