@@ -10,7 +10,24 @@ from __future__ import annotations
 import numpy as np
 
 from instrument.dem.geometry import CellGrid
+from instrument.dem.kernels import INTEGRATE_BLOCKS
 from instrument.dem.layout import F_COLS, FJ_COLS, H_COLS, P_COLS
+
+CACHE_LINE_BYTES = 64
+
+
+def aligned_zeros(shape: int | tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
+    """np.zeros whose data starts on a cache line.
+
+    A particle row of P is 64 bytes; numpy's default alignment is 16, which would spread
+    every row over two cache lines and let two threads' rows share one.
+    """
+    shape = (shape,) if isinstance(shape, int) else tuple(shape)
+    dt = np.dtype(dtype)
+    count = int(np.prod(shape))
+    raw = np.zeros(count * dt.itemsize + CACHE_LINE_BYTES, np.uint8)
+    skip = -raw.ctypes.data % CACHE_LINE_BYTES
+    return raw[skip: skip + count * dt.itemsize].view(dt).reshape(shape)
 
 
 class Buffers:
@@ -21,8 +38,8 @@ class Buffers:
         self.n_mobile = n_mobile
         self.n_moving = n_moving
         self.n_total = n_total
-        self.P = np.zeros((n_total, P_COLS))
-        self.A = np.zeros((n_total, 3))
+        self.P = aligned_zeros((n_total, P_COLS))
+        self.A = aligned_zeros((n_total, 3))
         self.ref = np.zeros((n_total, 2), np.float32)
         self.ext = np.zeros((max(n_mobile, 1), 3))
         ncell = grid.n_r * grid.n_theta
@@ -36,15 +53,14 @@ class Buffers:
         self.old_start = np.zeros(n_mobile + 1, np.int64)
         self.rstart = np.zeros(n_total + 1, np.int64)
         self.ovl = np.zeros(max(n_mobile, 1))
-        self.FO = np.zeros((n_total, F_COLS))  # glued rows: partner shares only
-        self.uc = np.zeros((max(n_mobile, 1), 2))  # surface flow at each disk (u/r, spin)
+        self.FO = aligned_zeros((n_total, F_COLS))  # glued rows: partner shares only
+        self.uc = aligned_zeros((max(n_mobile, 1), 2))  # surface flow at each disk (u/r, spin)
         self.ke = np.zeros(max(n_mobile, 1))
-        self.tw = np.zeros(max(n_total - n_mobile, 1))
+        # glued particles' torque about the axis: tw[0] this step, tw[1] summed over a run
+        self.tw = aligned_zeros((2, max(n_total - n_mobile, 1)))
         self.wst = np.zeros(4)
-        # visiting order of integrate: glued particles spread evenly among the disks
-        key = np.concatenate((np.arange(n_mobile) / max(n_mobile, 1),
-                              (np.arange(n_total - n_mobile) + 0.5) / max(n_total - n_mobile, 1)))
-        self.order = np.argsort(key, kind="stable").astype(np.int32)
+        # integration runs (first, end): INTEGRATE_BLOCKS runs of disks, then glued runs
+        self.runs = np.zeros((INTEGRATE_BLOCKS + n_total - n_mobile + 1, 2), np.int64)
         self._alloc_pairs(max(64, pairs_per_disk * n_mobile))
 
     def _alloc_pairs(self, cap: int) -> None:
@@ -55,7 +71,7 @@ class Buffers:
         self.old_nbr = np.zeros(cap, np.int32)
         self.old_H = np.zeros((H_COLS, cap))
         self.rk = np.zeros(cap, np.int32)
-        self.FJ = np.zeros((cap, FJ_COLS))
+        self.FJ = aligned_zeros((cap, FJ_COLS))
 
     @property
     def n_pairs(self) -> int:

@@ -32,6 +32,7 @@ from instrument.dem.geometry import (
 from instrument.dem.results import DemState, DemStepResult
 from instrument.dem.sizes import max_diameter_factor, sphere_inertia_kg_m2, sphere_mass_kg
 from instrument.dem.stepper import prime, run_steps
+from instrument.dem.team_stepper import run_steps_team
 from instrument.dem.timestep import choose_dt, contact_time_s
 from instrument.dem.walls import WallSet, build_walls, free_area_m2
 
@@ -94,6 +95,7 @@ class DemRaft:
         self.omega = 0.0
         self.has_ext = False  # external forces set (tests, later coupling)
         self._field_set = False  # a non-zero surface flow is loaded
+        self._team_speed = np.ones(1)  # threads' relative speeds (team_stepper balancing)
         self.ids = np.arange(n_tot, dtype=np.int64)
         self.free_area_m2 = free_area_m2(cfg.r_in_m, cfg.r_out_m, self.sector, walls)
         self._prime()
@@ -166,7 +168,7 @@ class DemRaft:
             status = prime(b.P, b.A, b.ref, b.ext, self.has_ext, self.iprm, self.prm,
                            self.cos_s, self.sin_s, self.wall_r, self.wall_th0, b.wst,
                            self.ugrid, self.wgrid, *b.neighbour_args(), b.FO, b.FJ, b.ovl,
-                           b.ke, b.tw, b.order, b.uc, self.omega)
+                           b.ke, b.tw, b.uc, b.runs, self.omega)
             if status == L.ERR_CAPACITY:
                 b.grow()
                 continue
@@ -235,13 +237,19 @@ class DemRaft:
         nsamp = 0
         torque_sum = 0.0
         resume = False
+        nteam = numba.get_num_threads()  # one thread: run_steps; more: a team, same results
         while done < nsteps:
-            status, steps, ns, bad = run_steps(
-                nsteps - done, dt, self.omega, every, resume, self.time_s, b.P, b.A, b.ref,
-                b.ext, self.has_ext, self.iprm, self.prm, self.cos_s, self.sin_s, self.wall_r,
-                self.wall_th0, b.wst, self.ugrid, self.wgrid, *b.neighbour_args(), b.FO, b.FJ,
-                b.ovl, b.ke, b.tw, b.order, b.uc, samples[nsamp:],
-                numba.get_num_threads() == 1)
+            args = (nsteps - done, dt, self.omega, every, resume, self.time_s, b.P, b.A,
+                    b.ref, b.ext, self.has_ext, self.iprm, self.prm, self.cos_s, self.sin_s,
+                    self.wall_r, self.wall_th0, b.wst, self.ugrid, self.wgrid,
+                    *b.neighbour_args(), b.FO, b.FJ, b.ovl, b.ke, b.tw, b.uc, b.runs,
+                    samples[nsamp:])
+            if nteam == 1:
+                status, steps, ns, bad = run_steps(*args)
+            else:
+                if self._team_speed.size != nteam:
+                    self._team_speed = np.ones(nteam)
+                status, steps, ns, bad = run_steps_team(nteam, *args, speed=self._team_speed)
             done += steps
             nsamp += ns
             torque_sum += b.wst[2]

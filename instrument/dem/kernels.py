@@ -2,9 +2,10 @@
 
 Determinism: pair forces are computed once per pair (half list, owner i < j) and stored in a
 pair buffer; every particle then sums its own pairs in a fixed order (first those it owns, in
-list order, then those it is the partner of, in reverse-list order). No floating-point sum is
-shared between threads, so one or two threads give bit-identical results. Integer counts
-(contacts, particles past the skin) are the only prange reductions; they are exact.
+list order, then those it is the partner of, in reverse-list order). The kernels work on a
+range of owners or of blocks, so that a team of threads (team_stepper) can split a step
+between them; no floating-point sum is shared between threads, so one or two threads give
+bit-identical results.
 
 Integration (velocity Verlet, kick-drift-kick): v(n+1/2) = v(n) + a(n) dt/2;
 x(n+1) = x(n) + v(n+1/2) dt; a(n+1) from x(n+1) and v(n+1/2) (velocity-dependent dashpots
@@ -15,9 +16,8 @@ a run the closing and opening half kicks of consecutive steps are fused into one
 from __future__ import annotations
 
 import math
-import types
 
-from numba import njit, prange
+from numba import njit
 
 from instrument.dem.contact import contact_coeffs, pair_contact
 from instrument.dem.layout import (
@@ -47,10 +47,14 @@ from instrument.dem.layout import (
 MODE_ACCEL, MODE_STEP, MODE_FINAL = 0, 1, 2
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ, ovl, dt, prm, cos_s,
-                sin_s):
-    """Forces of all listed pairs: owner sums into FO, partner shares into FJ; history H.
+@njit(cache=True, error_model="numpy", nogil=True)
+def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, ovl, dt, prm, cos_s,
+                      sin_s):
+    """Forces of the pairs owned by disks i0 <= i < i1: owner sums into FO, partner shares
+    into FJ; spring history H.
+
+    A thread of a team (team_stepper) runs its own range of owners; the writes of two
+    ranges never overlap (owner rows of FO, the pairs' slots of FJ, H and act).
 
     The share of pair k goes to slot ``rk[k]`` of FJ, its place in the reverse list (pairs
     grouped by partner), so that the gather reads each partner's shares contiguously.
@@ -66,7 +70,7 @@ def pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ, ovl, dt, prm
     grow = 1.0 + (c[9] if c[8] > 0.0 else 0.0)
     rolling = c[5] > 0.0
     ncontact = 0
-    for i in prange(n_mobile):
+    for i in range(i0, i1):
         xi = P[i, X]
         yi = P[i, Y]
         vxi = P[i, VX]
@@ -180,7 +184,7 @@ def flow_at(x, y, lc, ugrid, wgrid):
     return ua + f * (ugrid[m + 1] - ua), wa + f * (wgrid[m + 1] - wa)
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def sample_flow(P, n_mobile, prm, ugrid, wgrid, uc):
     """Surface flow seen by each disk, uc[i] = (u/r, spin), at its current position.
 
@@ -189,7 +193,7 @@ def sample_flow(P, n_mobile, prm, ugrid, wgrid, uc):
     (relative error below (du/dr) skin / (2 u), ~1e-3 for the Couette flow of the cell).
     """
     lc = liquid_constants(prm)
-    for i in prange(n_mobile):
+    for i in range(n_mobile):
         a, b = flow_at(P[i, X], P[i, Y], lc, ugrid, wgrid)
         uc[i, 0] = a
         uc[i, 1] = b
@@ -219,45 +223,53 @@ def liquid_forces(x, y, vx, vy, w, rad, uor, wf, lc):
     return fx, fy, tq
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, prm, uc, dt,
-              mode, record, ke, tw, omega, cw, sw, skin_half2, order):
-    """Gather forces, add drag, update accelerations, then kick (and drift) every particle.
+INTEGRATE_BLOCKS = 16
+
+
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, lc,
+                  uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
+    """Gather forces, add drag, update accelerations, then kick (and drift) the particles
+    b0 <= i < b1 (consecutive indices, all mobile or all glued).
 
     mode: MODE_ACCEL (accelerations only), MODE_STEP (full kick + drift; the moving wall
     turns by omega dt), MODE_FINAL (closing half kick). With ``record`` the kinetic energy of
     each disk at the integer time is written to ``ke``. Glued particles write the torque
-    about the axis of the forces they receive into ``tw``. Returns how many disks moved more
-    than half the skin since the last neighbour build (non-finite positions count too).
-    ``order`` visits the particles with the glued ones spread evenly among the disks, so that
-    the threads' shares of work are balanced.
+    about the axis of the forces they receive into tw[0] and add it to tw[1] (each thread
+    keeps to its own particles' entries: no per-step sum over both walls reads all of
+    them). Returns how many disks moved more than half the skin since the last neighbour
+    build (non-finite positions count too).
+
+    The run first adds the partner shares of its particles to FO (their rows of FJ are
+    contiguous: one flat pass, in reverse-list order, no per-particle loop whose variable
+    length defeats branch prediction), then integrates them; FO then holds the total pair
+    force. Each particle's sum has the same order however the runs are cut, so any split
+    between threads gives the same bits.
     """
-    n_total = P.shape[0]
     moved = 0
     half = 0.5 * dt
-    lc = liquid_constants(prm)
-    for q in prange(n_total):
-        i = order[q]
-        # gather() written out: an array passed to an inlined helper costs an atomic
-        # incref/decref pair per call in the serial twin (parfor lowering prunes them)
-        fx = 0.0
-        fy = 0.0
-        tq = 0.0
-        if i < n_mobile:
-            fx = FO[i, FX]
-            fy = FO[i, FY]
-            tq = FO[i, TQ]
-        for p in range(rstart[i], rstart[i + 1]):
-            fx += FJ[p, FX]
-            fy += FJ[p, FY]
-            tq += FJ[p, TQ]
+    for g in range(max(b0, n_mobile), b1):  # glued rows: no owned pairs
+        FO[g, FX] = 0.0
+        FO[g, FY] = 0.0
+        FO[g, TQ] = 0.0
+    for q in range(rstart[b0], rstart[b1]):
+        j = int(FJ[q, FJ_PARTNER])
+        FO[j, FX] += FJ[q, FX]
+        FO[j, FY] += FJ[q, FY]
+        FO[j, TQ] += FJ[q, TQ]
+    for i in range(b0, b1):
+        fx = FO[i, FX]
+        fy = FO[i, FY]
+        tq = FO[i, TQ]
         if i >= n_mobile:
-            tw[i - n_mobile] = P[i, X] * fy - P[i, Y] * fx + tq
+            tqa = P[i, X] * fy - P[i, Y] * fx + tq
+            tw[0, i - n_mobile] = tqa
+            tw[1, i - n_mobile] += tqa
             if i < n_mobile + n_moving and mode == MODE_STEP:
-                x = P[i, X]
-                y = P[i, Y]
-                xn = cw * x - sw * y
-                yn = sw * x + cw * y
+                gx = P[i, X]
+                gy = P[i, Y]
+                xn = cw * gx - sw * gy
+                yn = sw * gx + cw * gy
                 P[i, X] = xn
                 P[i, Y] = yn
                 P[i, VX] = -omega * yn
@@ -311,115 +323,57 @@ def integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, prm, 
     return moved
 
 
-INTEGRATE_BLOCKS = 16
+@njit(cache=True, error_model="numpy", nogil=True)
+def serial_runs(rstart, n_mobile, n_total, runs):
+    """The one-thread integration runs into ``runs``; returns their count.
 
-
-@njit(cache=True, error_model="numpy")
-def integrate_serial(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, prm, uc,
-                     dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
-    """One thread: integrate() with the partner shares summed in one flat pass.
-
-    mode: MODE_ACCEL (accelerations only), MODE_STEP (full kick + drift; the moving wall
-    turns by omega dt), MODE_FINAL (closing half kick). With ``record`` the kinetic energy of
-    each disk at the integer time is written to ``ke``. Glued particles write the torque
-    about the axis of the forces they receive into ``tw``. Returns how many disks moved more
-    than half the skin since the last neighbour build (non-finite positions count too).
-
-    Same arithmetic in the same order as integrate(), hence bit-identical results. The
-    particles are taken in blocks of consecutive indices. A block first adds the
-    partner shares of its particles to FO (its rows of FJ are contiguous: one flat pass, in
-    reverse-list order, no per-particle loop whose variable length defeats branch
-    prediction), then integrates them. FO then holds the total pair force.
+    INTEGRATE_BLOCKS equal runs of consecutive disks (short enough that a run's rows of FO,
+    FJ and P stay in the L1 cache between its flat force pass and its integration), then
+    the runs of consecutive glued particles that have listed pairs. A glued particle
+    without pairs feels no force until the next neighbour build, so it is skipped: its
+    torque stays zero (tw[0] is cleared at each build) and, on the moving wall, its
+    position is set exactly at each build and at the end of a run (place_moving_wall).
     """
-    n_glued = P.shape[0] - n_mobile
+    count = 0
+    for h in range(INTEGRATE_BLOCKS):
+        b0 = n_mobile * h // INTEGRATE_BLOCKS
+        b1 = n_mobile * (h + 1) // INTEGRATE_BLOCKS
+        if b1 > b0:
+            runs[count, 0] = b0
+            runs[count, 1] = b1
+            count += 1
+    g = n_mobile
+    while g < n_total:
+        if rstart[g + 1] == rstart[g]:
+            g += 1
+            continue
+        runs[count, 0] = g
+        while g < n_total and rstart[g + 1] > rstart[g]:
+            g += 1
+        runs[count, 1] = g
+        count += 1
+    return count
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def integrate_runs(runs, r0, r1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart,
+                   FJ, prm, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
+    """integrate_run over the index runs runs[r0:r1] = (first, end): a team thread's share."""
     moved = 0
-    half = 0.5 * dt
     lc = liquid_constants(prm)
-    for blk in range(2 * INTEGRATE_BLOCKS):
-        h = blk >> 1
-        base = n_mobile if blk & 1 else 0
-        count = n_glued if blk & 1 else n_mobile
-        b0 = base + count * h // INTEGRATE_BLOCKS
-        b1 = base + count * (h + 1) // INTEGRATE_BLOCKS
-        for g in range(max(b0, n_mobile), b1):  # glued rows: no owned pairs
-            FO[g, FX] = 0.0
-            FO[g, FY] = 0.0
-            FO[g, TQ] = 0.0
-        for q in range(rstart[b0], rstart[b1]):
-            j = int(FJ[q, FJ_PARTNER])
-            FO[j, FX] += FJ[q, FX]
-            FO[j, FY] += FJ[q, FY]
-            FO[j, TQ] += FJ[q, TQ]
-        for i in range(b0, b1):
-            fx = FO[i, FX]
-            fy = FO[i, FY]
-            tq = FO[i, TQ]
-            if i >= n_mobile:
-                tw[i - n_mobile] = P[i, X] * fy - P[i, Y] * fx + tq
-                if i < n_mobile + n_moving and mode == MODE_STEP:
-                    gx = P[i, X]
-                    gy = P[i, Y]
-                    xn = cw * gx - sw * gy
-                    yn = sw * gx + cw * gy
-                    P[i, X] = xn
-                    P[i, Y] = yn
-                    P[i, VX] = -omega * yn
-                    P[i, VY] = omega * xn
-                    P[i, W] = omega
-                continue
-            x = P[i, X]
-            y = P[i, Y]
-            vx = P[i, VX]
-            vy = P[i, VY]
-            w = P[i, W]
-            dfx, dfy, dtq = liquid_forces(x, y, vx, vy, w, P[i, RAD], uc[i, 0], uc[i, 1], lc)
-            fx += dfx
-            fy += dfy
-            tq += dtq
-            if has_ext:
-                fx += ext[i, 0]
-                fy += ext[i, 1]
-                tq += ext[i, 2]
-            ax = fx * P[i, INV_M]
-            ay = fy * P[i, INV_M]
-            aw = tq * P[i, INV_I]
-            if mode != MODE_STEP:  # inside a run the next step recomputes them
-                A[i, 0] = ax
-                A[i, 1] = ay
-                A[i, 2] = aw
-            if record:
-                ux = vx + half * ax
-                uy = vy + half * ay
-                uw = w + half * aw
-                ke[i] = 0.5 * ((ux * ux + uy * uy) / P[i, INV_M] + uw * uw / P[i, INV_I])
-            if mode == MODE_STEP:
-                vx += dt * ax
-                vy += dt * ay
-                w += dt * aw
-                x += dt * vx
-                y += dt * vy
-                P[i, X] = x
-                P[i, Y] = y
-                P[i, VX] = vx
-                P[i, VY] = vy
-                P[i, W] = w
-                ddx = x - ref[i, 0]
-                ddy = y - ref[i, 1]
-                if not (ddx * ddx + ddy * ddy <= skin_half2):
-                    moved += 1
-            elif mode == MODE_FINAL:
-                P[i, VX] = vx + half * ax
-                P[i, VY] = vy + half * ay
-                P[i, W] = w + half * aw
+    for r in range(r0, r1):
+        moved += integrate_run(runs[r, 0], runs[r, 1], P, A, ref, ext, has_ext, n_mobile,
+                               n_moving, FO, rstart, FJ, lc, uc, dt, mode, record, ke, tw,
+                               omega, cw, sw, skin_half2)
     return moved
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2):
     """Opening half kick and drift of a run; the moving wall turns by omega dt."""
     moved = 0
     half = 0.5 * dt
-    for i in prange(n_mobile + n_moving):
+    for i in range(n_mobile + n_moving):
         if i >= n_mobile:
             x = P[i, X]
             y = P[i, Y]
@@ -445,23 +399,3 @@ def kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2):
         if not (ddx * ddx + ddy * ddy <= skin_half2):
             moved += 1
     return moved
-
-
-def _serial_twin(kernel):
-    """A copy of a parallel kernel compiled without ``parallel`` (its prange runs as range).
-
-    With one thread a parallel region still pays the fork/join of the threading layer (a few
-    us per region, two regions per step); the twin runs the same loop body inline. The body
-    has no floating-point reduction across particles, so both give bit-identical results.
-    A distinct qualname keeps the two apart in numba's on-disk cache.
-    """
-    f = kernel.py_func
-    g = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial", f.__defaults__,
-                           f.__closure__)
-    g.__qualname__ = f.__qualname__ + "_serial"
-    g.__doc__ = f.__doc__
-    return njit(cache=True, error_model="numpy")(g)
-
-
-pair_forces_serial = _serial_twin(pair_forces)
-kick_drift_serial = _serial_twin(kick_drift)

@@ -42,5 +42,6 @@ N_PRM = 31
 N_MOBILE, N_MOVING, N_TOTAL, HAS_EXT = range(4)
 N_IPRM = 4
 
-# status codes returned by the stepper
-OK, ERR_OVERLAP, ERR_NONFINITE, ERR_ESCAPED, ERR_CAPACITY, ERR_SPEED = range(6)
+# status codes returned by the stepper (the last two only inside the team stepper)
+OK, ERR_OVERLAP, ERR_NONFINITE, ERR_ESCAPED, ERR_CAPACITY, ERR_SPEED, NEED_BUILD, ABORTED = (
+    range(8))

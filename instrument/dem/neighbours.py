@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from instrument.dem.layout import (
     COH_F,
@@ -33,6 +33,7 @@ from instrument.dem.layout import (
     SKIN,
     VX,
     VY,
+    W,
     X,
     Y,
 )
@@ -45,11 +46,11 @@ def _rot(x, y, c, s):
     return c * x - s * y, s * x + c * y
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def wrap_mobile(P, A, n_mobile, sector, cos_s, sin_s):
     """Bring disks that left [0, Theta) back through the seam; returns non-finite count."""
     bad = 0
-    for i in prange(n_mobile):
+    for i in range(n_mobile):
         x = P[i, X]
         y = P[i, Y]
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -68,22 +69,41 @@ def wrap_mobile(P, A, n_mobile, sector, cos_s, sin_s):
     return bad
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def place_moving_wall(P, n_mobile, wall_r, wall_th0, phi, omega, sector):
     """Moving glued disks at their exact angle theta0 + phi (mod Theta), turning at omega."""
     for m in range(wall_r.size):
+        _place_wall_disk(P, n_mobile + m, wall_r[m], wall_th0[m], phi, omega, sector)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def place_idle_moving_wall(P, n_mobile, wall_r, wall_th0, phi, omega, sector, rstart):
+    """place_moving_wall for the moving glued disks without listed pairs only.
+
+    The integrator skips glued particles without pairs (kernels.serial_runs); this brings
+    those of the moving wall to the wall's angle at the end of a run, so that snapshots are
+    exact. The others are turned step by step and left untouched.
+    """
+    for m in range(wall_r.size):
         i = n_mobile + m
-        th = wall_th0[m] + phi
-        th -= sector * math.floor(th / sector)
-        x = wall_r[m] * math.cos(th)
-        y = wall_r[m] * math.sin(th)
-        P[i, X] = x
-        P[i, Y] = y
-        P[i, VX] = -omega * y
-        P[i, VY] = omega * x
+        if rstart[i + 1] == rstart[i]:
+            _place_wall_disk(P, i, wall_r[m], wall_th0[m], phi, omega, sector)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def _place_wall_disk(P, i, r, th0, phi, omega, sector):
+    th = th0 + phi
+    th -= sector * math.floor(th / sector)
+    x = r * math.cos(th)
+    y = r * math.sin(th)
+    P[i, X] = x
+    P[i, Y] = y
+    P[i, VX] = -omega * y
+    P[i, VY] = omega * x
+    P[i, W] = omega
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
 def bin_cells(P, prm, cell_of, cell_start, cell_list):
     """Stable counting sort of all particles into the polar grid."""
     n = P.shape[0]
@@ -116,7 +136,7 @@ def bin_cells(P, prm, cell_of, cell_start, cell_list):
         fill[c] += 1
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
                tmp_j, tmp_s, tmp_n):
     """Candidate partners of each mobile disk into (tmp_j, tmp_s); returns overflow count."""
@@ -126,7 +146,7 @@ def find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
     skin = prm[SKIN]
     cap = tmp_j.shape[1]
     over = 0
-    for i in prange(n_mobile):
+    for i in range(n_mobile):
         c = cell_of[i]
         ir = c // nt
         it = c - ir * nt
@@ -170,10 +190,10 @@ def find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
     return over
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, act, H,
                 old_start, old_nbr, old_H):
-    for i in prange(n_mobile):
+    for i in range(n_mobile):
         base = start[i]
         for c in range(start[i + 1] - base):
             k = base + c
@@ -192,7 +212,7 @@ def _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, act, H,
             H[1, k] = h1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
              old_start, old_nbr, old_H, rstart, rk):
     """CSR list from the candidates, history carried over, reverse list; returns pairs or -1."""
@@ -225,7 +245,7 @@ def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
     return total
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, phi, omega,
             cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
             old_start, old_nbr, old_H, rstart, rk):

@@ -2,11 +2,12 @@
 
 Keeping the loop in numba avoids a Python round trip per step (a step of 2,000 disks takes
 tens of microseconds). Each step: rebuild the neighbour list if a disk or the moving wall
-moved more than half the skin; pair forces; gather + integrate; torque on both walls summed
-serially in a fixed order. Every ``sample_every`` steps (and at the last step) a sample row is
-written and the run is checked: non-finite energy or positions, overlap beyond the stop
-fraction, a disk through a wall surface, or a disk crossing more than a tenth of its radius in
-one step end the run with a status code that the engine turns into DemInstabilityError.
+moved more than half the skin; pair forces; gather + integrate; the torques on the glued
+particles added up.
+Every ``sample_every`` steps (and at the last step) a sample row is written and the run is
+checked: non-finite energy or positions, overlap beyond the stop fraction, a disk through a
+wall surface, or a disk crossing more than a tenth of its radius in one step end the run
+with a status code that the engine turns into DemInstabilityError.
 """
 
 from __future__ import annotations
@@ -19,13 +20,11 @@ from instrument.dem.kernels import (
     MODE_ACCEL,
     MODE_FINAL,
     MODE_STEP,
-    integrate,
-    integrate_serial,
+    integrate_runs,
     kick_drift,
-    kick_drift_serial,
-    pair_forces,
-    pair_forces_serial,
+    pair_forces_range,
     sample_flow,
+    serial_runs,
 )
 from instrument.dem.layout import (
     ERR_ESCAPED,
@@ -46,16 +45,17 @@ from instrument.dem.layout import (
     S_TIME,
     S_TORQUE,
     S_TORQUE_FIXED,
+    SECTOR,
     SKIN,
     VX,
     VY,
     X,
     Y,
 )
-from instrument.dem.neighbours import rebuild
+from instrument.dem.neighbours import place_idle_moving_wall, rebuild
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def check_sample(P, n_mobile, ovl, ke, prm, dt):
     """Sample quantities and health: (status, bad value, ke sum, max overlap, max speed)."""
     kesum = 0.0
@@ -88,19 +88,78 @@ def check_sample(P, n_mobile, ovl, ke, prm, dt):
     return status, bad, kesum, omax, vmax
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def wall_torques(tw, n_moving):
+    """(moving, fixed) wall torque of this step, summed serially in a fixed order."""
+    tq_move = 0.0
+    for m in range(n_moving):
+        tq_move += tw[0, m]
+    tq_fixed = 0.0
+    for m in range(n_moving, tw.shape[1]):
+        tq_fixed += tw[0, m]
+    return tq_move, tq_fixed
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def moving_torque_sum(tw, n_moving):
+    """Torque on the moving wall summed over the steps of a run: sum of tw[1, :n_moving]."""
+    total = 0.0
+    for m in range(n_moving):
+        total += tw[1, m]
+    return total
+
+
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def write_sample(row, t, tq_move, tq_fixed, kesum, omax, ncontact, vmax):
+    """One row of the time series (layout S_*)."""
+    row[S_TIME] = t
+    row[S_TORQUE] = tq_move
+    row[S_TORQUE_FIXED] = tq_fixed
+    row[S_KE] = kesum
+    row[S_OVERLAP] = omax
+    row[S_CONTACTS] = ncontact
+    row[S_MAXSPEED] = vmax
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def build(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, wst, omega, ugrid,
+          wgrid, uc, tw, runs, cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start,
+          nbr, shift, act, H, old_start, old_nbr, old_H, rstart, rk):
+    """Neighbour build at the wall angle wst[0] and what follows it: the flow at each disk,
+    cleared glued torques, the one-thread integration runs. Returns (status, run count)."""
+    status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, wst[0], omega,
+                     cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
+                     act, H, old_start, old_nbr, old_H, rstart, rk)
+    if status != OK:
+        return status, 0
+    wst[1] = wst[0]
+    wst[3] += 1.0
+    sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
+    tw[0, :] = 0.0
+    return OK, serial_runs(rstart, n_mobile, P.shape[0], runs)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def finish(P, n_mobile, n_moving, wall_r, wall_th0, wst, omega, prm, rstart, tw):
+    """End of a run: idle moving-wall disks to the wall's angle, torque sum into wst[2]."""
+    place_idle_moving_wall(P, n_mobile, wall_r, wall_th0, wst[0], omega, prm[SECTOR], rstart)
+    wst[2] = moving_torque_sum(tw, n_moving)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
 def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_ext, iprm,
               prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid, wgrid, cell_of, cell_start,
               cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H, old_start,
-              old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, order, uc, samples, serial):
+              old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, uc, runs, samples):
     """Advance ``nsteps`` steps of ``dt`` with the moving wall at ``omega`` (rad/s).
 
     ``wst`` holds [wall angle phi, phi at the last build, torque sum over these steps,
-    neighbour builds so far].
+    neighbour builds so far]; the torque sum is that of tw[1] (summed per glued particle
+    over the steps, then over the particles).
     Returns (status, steps done, samples written, bad value). ``resume`` skips the opening
     half kick when a previous call stopped for more list capacity (state at a half step).
-    ``serial`` (one thread) runs the serial twins of the per-step kernels: same results,
-    without a parallel region's fork/join per kernel call.
+    This is the one-thread loop; team_stepper.run_steps_team splits the same steps between
+    threads with bit-identical results.
     """
     n_mobile = iprm[N_MOBILE]
     n_moving = iprm[N_MOVING]
@@ -114,87 +173,63 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
     sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
     if resume:
         moved = 1
-    elif serial:
-        moved = kick_drift_serial(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw,
-                                  skin_half2)
     else:
         moved = kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2)
     if not resume:
         wst[0] += omega * dt
     nsamp = 0
-    torque_sum = 0.0
+    tw[1, :] = 0.0
     wst[2] = 0.0
+    nruns = serial_runs(rstart, n_mobile, P.shape[0], runs)
     for step in range(nsteps):
         if moved > 0 or wall_rmax * abs(wst[0] - wst[1]) > 0.5 * prm[SKIN]:
-            status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0,
-                             wst[0], omega, cell_of, cell_start, cell_list, tmp_j, tmp_s,
-                             tmp_n, start, nbr, shift, act, H, old_start, old_nbr, old_H,
-                             rstart, rk)
+            status, nruns = build(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0,
+                                  wst, omega, ugrid, wgrid, uc, tw, runs, cell_of,
+                                  cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr,
+                                  shift, act, H, old_start, old_nbr, old_H, rstart, rk)
             if status != OK:
-                wst[2] = torque_sum
+                finish(P, n_mobile, n_moving, wall_r, wall_th0, wst, omega, prm, rstart, tw)
                 return status, step, nsamp, 0.0
-            wst[1] = wst[0]
-            wst[3] += 1.0
-            sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
         final = step == nsteps - 1
         record = final or (step + 1) % sample_every == 0
         mode = MODE_FINAL if final else MODE_STEP
-        if serial:
-            ncontact = pair_forces_serial(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ,
-                                          ovl, dt, prm, cos_s, sin_s)
-            moved = integrate_serial(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart,
-                                     FJ, prm, uc, dt, mode, record, ke, tw, omega, cw, sw,
-                                     skin_half2)
-        else:
-            ncontact = pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ, ovl,
-                                   dt, prm, cos_s, sin_s)
-            moved = integrate(P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ,
-                              prm, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2,
-                              order)
-        tq_move = 0.0
-        for m in range(n_moving):
-            tq_move += tw[m]
-        tq_fixed = 0.0
-        for m in range(n_moving, tw.size):
-            tq_fixed += tw[m]
-        torque_sum += tq_move
+        ncontact = pair_forces_range(0, n_mobile, P, start, nbr, shift, act, H, FO, rk, FJ,
+                                     ovl, dt, prm, cos_s, sin_s)
+        moved = integrate_runs(runs, 0, nruns, P, A, ref, ext, has_ext, n_mobile, n_moving,
+                               FO, rstart, FJ, prm, uc, dt, mode, record, ke, tw, omega, cw,
+                               sw, skin_half2)
         if not final:
             wst[0] += omega * dt
         if record:
+            tq_move, tq_fixed = wall_torques(tw, n_moving)
             status, bad, kesum, omax, vmax = check_sample(P, n_mobile, ovl, ke, prm, dt)
             if nsamp < samples.shape[0]:
-                row = samples[nsamp]
-                row[S_TIME] = t0 + (step + 1) * dt
-                row[S_TORQUE] = tq_move
-                row[S_TORQUE_FIXED] = tq_fixed
-                row[S_KE] = kesum
-                row[S_OVERLAP] = omax
-                row[S_CONTACTS] = ncontact
-                row[S_MAXSPEED] = vmax
+                write_sample(samples[nsamp], t0 + (step + 1) * dt, tq_move, tq_fixed, kesum,
+                             omax, ncontact, vmax)
                 nsamp += 1
             if status != OK:
-                wst[2] = torque_sum
+                finish(P, n_mobile, n_moving, wall_r, wall_th0, wst, omega, prm, rstart, tw)
                 return status, step + 1, nsamp, bad
-    wst[2] = torque_sum
+    finish(P, n_mobile, n_moving, wall_r, wall_th0, wst, omega, prm, rstart, tw)
     return OK, nsteps, nsamp, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def prime(P, A, ref, ext, has_ext, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid,
           wgrid, cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
-          act, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, order, uc,
+          act, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, uc, runs,
           omega):
     """Neighbour build and accelerations at the current state (no motion); returns status."""
     n_mobile = iprm[N_MOBILE]
-    status = rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, wst[0], omega,
-                     cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
-                     act, H, old_start, old_nbr, old_H, rstart, rk)
+    status, nruns = build(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, wst,
+                          omega, ugrid, wgrid, uc, tw, runs, cell_of, cell_start, cell_list,
+                          tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H, old_start, old_nbr,
+                          old_H, rstart, rk)
     if status != OK:
         return status
-    wst[1] = wst[0]
-    sample_flow(P, n_mobile, prm, ugrid, wgrid, uc)
-    pair_forces(P, n_mobile, start, nbr, shift, act, H, FO, rk, FJ, ovl, 0.0, prm, cos_s,
-                sin_s)
-    integrate(P, A, ref, ext, has_ext, n_mobile, iprm[N_MOVING], FO, rstart, FJ, prm, uc,
-              0.0, MODE_ACCEL, True, ke, tw, omega, 1.0, 0.0, 1.0, order)
+    pair_forces_range(0, n_mobile, P, start, nbr, shift, act, H, FO, rk, FJ, ovl, 0.0, prm,
+                      cos_s, sin_s)
+    integrate_runs(runs, 0, nruns, P, A, ref, ext, has_ext, n_mobile, iprm[N_MOVING], FO,
+                   rstart, FJ, prm, uc, 0.0, MODE_ACCEL, True, ke, tw, omega, 1.0, 0.0, 1.0)
+    finish(P, n_mobile, iprm[N_MOVING], wall_r, wall_th0, wst, omega, prm, rstart, tw)
     return OK
