@@ -96,6 +96,9 @@ class DemRaft:
         self.has_ext = False  # external forces set (tests, later coupling)
         self._field_set = False  # a non-zero surface flow is loaded
         self._team_speed = np.ones(1)  # threads' relative speeds (team_stepper balancing)
+        # threads stepping the raft; None: numba.get_num_threads() of the calling thread
+        # (1: stepper.run_steps; more: team_stepper, bit-identical results)
+        self.threads: int | None = None
         self.ids = np.arange(n_tot, dtype=np.int64)
         self.free_area_m2 = free_area_m2(cfg.r_in_m, cfg.r_out_m, self.sector, walls)
         self._prime()
@@ -237,7 +240,9 @@ class DemRaft:
         nsamp = 0
         torque_sum = 0.0
         resume = False
-        nteam = numba.get_num_threads()  # one thread: run_steps; more: a team, same results
+        nteam = numba.get_num_threads() if self.threads is None else int(self.threads)
+        if nteam < 1:
+            raise ValueError(f"threads must be at least 1, got {nteam}")
         while done < nsteps:
             args = (nsteps - done, dt, self.omega, every, resume, self.time_s, b.P, b.A,
                     b.ref, b.ext, self.has_ext, self.iprm, self.prm, self.cos_s, self.sin_s,
