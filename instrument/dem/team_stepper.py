@@ -228,43 +228,65 @@ def team_runs(P: np.ndarray, own: np.ndarray, start: np.ndarray, nbr: np.ndarray
     of the disks, so that it stays in the L1 cache.
     """
     nteam = own.shape[0]
-    n_total = P.shape[0]
     n_mobile = int(own[-1, 1])
-    theta = np.arctan2(P[:, Y], P[:, X]) % (2.0 * np.pi)
     if n_mobile:
-        bounds = np.sort(theta[np.minimum(own[:, 0], n_mobile - 1)])
-        k = np.searchsorted(bounds, theta[n_mobile:], side="right")
-        glued_team = np.where((k == 0) | (k == nteam), nteam - 1, k - 1)
+        bounds = np.sort(np.arctan2(P[own[:, 0] % n_mobile, Y], P[own[:, 0] % n_mobile, X])
+                         % (2.0 * np.pi))
     else:
-        glued_team = np.arange(n_total) * nteam // max(n_total, 1)
-    glued_team[np.diff(rstart)[n_mobile:] == 0] = -1  # no pairs: not integrated
-    team_of = np.concatenate((np.zeros(n_mobile, np.int64), glued_team))
+        bounds = np.zeros(nteam)
+    runs = np.empty((P.shape[0] + 2 * nteam, 2), np.int64)
+    trun = np.zeros((nteam, 3), np.int64)
+    count = _assign_runs(P, own, start, nbr, rstart, bounds,
+                         max(1, -(-n_mobile // INTEGRATE_BLOCKS)), runs, trun)
+    return runs[:count].copy(), trun
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def _assign_runs(P, own, start, nbr, rstart, bounds, longest, runs, trun):
+    """team_runs' work: thread of each particle, boundary class, runs; returns run count."""
+    nteam = own.shape[0]
+    n_total = P.shape[0]
+    n_mobile = own[nteam - 1, 1]
+    team_of = np.full(n_total, -1, np.int64)
     for t in range(nteam):
         team_of[own[t, 0]:own[t, 1]] = t
         team_of[own[t, 2]:own[t, 3]] = t
-    npairs = int(start[n_mobile])
-    owner_team = team_of[np.repeat(np.arange(n_mobile), np.diff(start))]
-    partner = nbr[:npairs].astype(np.int64)
-    boundary = np.zeros(n_total, bool)
-    boundary[partner[owner_team != team_of[partner]]] = True
-    longest = max(1, -(-n_mobile // INTEGRATE_BLOCKS))
-    runs: list[tuple[int, int]] = []
-    trun = np.zeros((nteam, 3), np.int64)
+    for g in range(n_mobile, n_total):
+        if rstart[g + 1] == rstart[g]:
+            continue  # no pairs: not integrated
+        if n_mobile == 0:
+            team_of[g] = (g * nteam) // n_total
+            continue
+        th = math.atan2(P[g, Y], P[g, X])
+        if th < 0.0:
+            th += 2.0 * math.pi
+        k = np.searchsorted(bounds, th, side="right")
+        team_of[g] = nteam - 1 if k == 0 or k == nteam else k - 1
+    boundary = np.zeros(n_total, np.bool_)
+    for i in range(n_mobile):
+        for q in range(start[i], start[i + 1]):
+            j = nbr[q]
+            if team_of[j] != team_of[i]:
+                boundary[j] = True
+    count = 0
     for t in range(nteam):
-        mine = np.flatnonzero(team_of == t)
-        trun[t, 0] = len(runs)
-        for side in (False, True):
-            sel = mine[boundary[mine] == side]
-            if sel.size:
-                cut = np.flatnonzero(np.diff(sel) > 1) + 1
-                for part in np.split(sel, cut):
-                    for first in range(0, part.size, longest):
-                        piece = part[first:first + longest]
-                        runs.append((int(piece[0]), int(piece[-1]) + 1))
-            if not side:
-                trun[t, 1] = len(runs)
-        trun[t, 2] = len(runs)
-    return np.array(runs, np.int64).reshape(-1, 2), trun
+        trun[t, 0] = count
+        for side in range(2):
+            last = -2
+            for i in range(n_total):
+                if team_of[i] != t or boundary[i] != (side == 1):
+                    continue
+                if i == last + 1 and i != n_mobile and i - runs[count - 1, 0] < longest:
+                    runs[count - 1, 1] = i + 1
+                else:
+                    runs[count, 0] = i
+                    runs[count, 1] = i + 1
+                    count += 1
+                last = i
+            if side == 0:
+                trun[t, 1] = count
+        trun[t, 2] = count
+    return count
 
 
 def _run_team(nteam: int, args: tuple) -> None:
