@@ -53,7 +53,8 @@ class Buffers:
         self.old_start = np.zeros(n_mobile + 1, np.int64)
         self.rstart = np.zeros(n_total + 1, np.int64)
         self.ovl = np.zeros(max(n_mobile, 1))
-        self.FO = aligned_zeros((n_total, F_COLS))  # glued rows: partner shares only
+        self.FO = aligned_zeros((n_total, F_COLS))  # sums over the pairs each disk owns
+        self.SH = aligned_zeros((n_total, F_COLS))  # partner shares summed, cleared when read
         self.uc = aligned_zeros((max(n_mobile, 1), 2))  # surface flow at each disk (u/r, spin)
         self.ke = np.zeros(max(n_mobile, 1))
         # glued particles' torque about the axis: tw[0] this step, tw[1] summed over a run
@@ -72,6 +73,7 @@ class Buffers:
         self.old_H = np.zeros((H_COLS, cap))
         self.rk = np.zeros(cap, np.int32)
         self.FJ = aligned_zeros((cap, FJ_COLS))
+        self.via = np.zeros(cap, np.int8)  # team: 1 = pair k's share goes through FJ
 
     @property
     def n_pairs(self) -> int:
@@ -80,10 +82,10 @@ class Buffers:
     def grow(self) -> None:
         """Double the pair and candidate capacity, keeping the current list and history."""
         keep = self.n_pairs
-        old = (self.nbr, self.shift, self.act, self.H, self.rk, self.FJ)
+        old = (self.nbr, self.shift, self.act, self.H, self.rk, self.FJ, self.via)
         self._alloc_pairs(2 * self.nbr.size)
-        for new, prev in zip((self.nbr, self.shift, self.act, self.H, self.rk, self.FJ), old,
-                             strict=True):
+        for new, prev in zip((self.nbr, self.shift, self.act, self.H, self.rk, self.FJ,
+                              self.via), old, strict=True):
             if new.ndim == 2 and new.shape[0] == H_COLS:
                 new[:, :keep] = prev[:, :keep]
             else:

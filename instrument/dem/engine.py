@@ -170,8 +170,8 @@ class DemRaft:
         while True:
             status = prime(b.P, b.A, b.ref, b.ext, self.has_ext, self.iprm, self.prm,
                            self.cos_s, self.sin_s, self.wall_r, self.wall_th0, b.wst,
-                           self.ugrid, self.wgrid, *b.neighbour_args(), b.FO, b.FJ, b.ovl,
-                           b.ke, b.tw, b.uc, b.runs, self.omega)
+                           self.ugrid, self.wgrid, *b.neighbour_args(), b.FO, b.FJ, b.SH,
+                           b.ovl, b.ke, b.tw, b.uc, b.runs, self.omega)
             if status == L.ERR_CAPACITY:
                 b.grow()
                 continue
@@ -247,14 +247,15 @@ class DemRaft:
             args = (nsteps - done, dt, self.omega, every, resume, self.time_s, b.P, b.A,
                     b.ref, b.ext, self.has_ext, self.iprm, self.prm, self.cos_s, self.sin_s,
                     self.wall_r, self.wall_th0, b.wst, self.ugrid, self.wgrid,
-                    *b.neighbour_args(), b.FO, b.FJ, b.ovl, b.ke, b.tw, b.uc, b.runs,
+                    *b.neighbour_args(), b.FO, b.FJ, b.SH, b.ovl, b.ke, b.tw, b.uc, b.runs,
                     samples[nsamp:])
             if nteam == 1:
                 status, steps, ns, bad = run_steps(*args)
             else:
                 if self._team_speed.size != nteam:
                     self._team_speed = np.ones(nteam)
-                status, steps, ns, bad = run_steps_team(nteam, *args, speed=self._team_speed)
+                status, steps, ns, bad = run_steps_team(nteam, *args, speed=self._team_speed,
+                                                        via=b.via)
             done += steps
             nsamp += ns
             torque_sum += b.wst[2]

@@ -45,19 +45,24 @@ from instrument.dem.layout import (
 )
 
 MODE_ACCEL, MODE_STEP, MODE_FINAL = 0, 1, 2
+SHARES_SLOTS, SHARES_DIRECT, SHARES_BY_PAIR = 0, 1, 2  # where pair_forces puts partner shares
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, ovl, dt, prm, cos_s,
-                      sin_s):
+def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via, share_mode,
+                      ovl, dt, prm, cos_s, sin_s):
     """Forces of the pairs owned by disks i0 <= i < i1: owner sums into FO, partner shares
-    into FJ; spring history H.
+    added to SH or stored in FJ; spring history H.
 
-    A thread of a team (team_stepper) runs its own range of owners; the writes of two
-    ranges never overlap (owner rows of FO, the pairs' slots of FJ, H and act).
-
-    The share of pair k goes to slot ``rk[k]`` of FJ, its place in the reverse list (pairs
-    grouped by partner), so that the gather reads each partner's shares contiguously.
+    Where a partner share goes (``share_mode``): SHARES_DIRECT adds it to the partner's row
+    of SH at once (one thread: owners run in ascending order, so each partner's shares are
+    added in ascending owner order); SHARES_SLOTS stores it at slot ``rk[k]`` of FJ, its
+    place in the reverse list (pairs grouped by partner, owners ascending), to be summed
+    later by the partner's integration (flat_gather) in the same order; SHARES_BY_PAIR does
+    either as ``via[k]`` says (a team: shares for a partner that another thread's pairs also
+    reach go through FJ, the others directly). A thread of a team runs its own owners; the
+    writes of two threads never overlap (owner rows of FO, rows of SH of its own particles,
+    the pairs' slots of FJ, H and act).
 
     ``act[k]`` is 1 while pair k is in range (or was at the last evaluation): a pair out of
     range whose share is already zero is skipped after the distance test, which saves the
@@ -96,14 +101,17 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, ovl, dt,
             rj = P[j, RAD]
             r2 = dx * dx + dy * dy
             reach = (ri + rj) * grow
+            direct = share_mode == SHARES_DIRECT or (share_mode == SHARES_BY_PAIR and
+                                                      via[k] == 0)
             if r2 >= reach * reach:
                 # fast path: apart and out of capillary range
                 if act[k]:
-                    q = rk[k]
-                    FJ[q, FX] = 0.0
-                    FJ[q, FY] = 0.0
-                    FJ[q, TQ] = 0.0
-                    FJ[q, FJ_PARTNER] = j
+                    if not direct:
+                        q = rk[k]
+                        FJ[q, FX] = 0.0
+                        FJ[q, FY] = 0.0
+                        FJ[q, TQ] = 0.0
+                        FJ[q, FJ_PARTNER] = j
                     H[0, k] = 0.0
                     H[1, k] = 0.0
                     act[k] = 0
@@ -123,11 +131,16 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, ovl, dt,
             if s != 0:
                 sn = -s * sin_s
                 fx, fy = cos_s * fx - sn * fy, sn * fx + cos_s * fy
-            q = rk[k]
-            FJ[q, FX] = -fx
-            FJ[q, FY] = -fy
-            FJ[q, TQ] = tj
-            FJ[q, FJ_PARTNER] = j
+            if direct:
+                SH[j, FX] -= fx
+                SH[j, FY] -= fy
+                SH[j, TQ] += tj
+            else:
+                q = rk[k]
+                FJ[q, FX] = -fx
+                FJ[q, FY] = -fy
+                FJ[q, TQ] = tj
+                FJ[q, FJ_PARTNER] = j
             H[0, k] = ht
             if rolling:
                 H[1, k] = hr
@@ -227,10 +240,10 @@ INTEGRATE_BLOCKS = 16
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
-def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, lc,
-                  uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
-    """Gather forces, add drag, update accelerations, then kick (and drift) the particles
-    b0 <= i < b1 (consecutive indices, all mobile or all glued).
+def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, SH,
+                  gather_slots, lc, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
+    """Sum the forces on, add drag to, then kick (and drift) the particles b0 <= i < b1
+    (consecutive indices).
 
     mode: MODE_ACCEL (accelerations only), MODE_STEP (full kick + drift; the moving wall
     turns by omega dt), MODE_FINAL (closing half kick). With ``record`` the kinetic energy of
@@ -240,27 +253,32 @@ def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstar
     them). Returns how many disks moved more than half the skin since the last neighbour
     build (non-finite positions count too).
 
-    The run first adds the partner shares of its particles to FO (their rows of FJ are
-    contiguous: one flat pass, in reverse-list order, no per-particle loop whose variable
-    length defeats branch prediction), then integrates them; FO then holds the total pair
-    force. Each particle's sum has the same order however the runs are cut, so any split
-    between threads gives the same bits.
+    The force on a particle is its partner shares, summed in ascending owner order into SH
+    (added there directly by pair_forces, or, with ``gather_slots``, summed here from the
+    particles' rows of FJ, which are contiguous: one flat pass, no per-particle loop whose
+    variable length defeats branch prediction), plus the sum over the pairs it owns (FO).
+    Both ways give the same bits, so any split between threads does. SH is cleared for
+    the next step as it is read.
     """
     moved = 0
     half = 0.5 * dt
-    for g in range(max(b0, n_mobile), b1):  # glued rows: no owned pairs
-        FO[g, FX] = 0.0
-        FO[g, FY] = 0.0
-        FO[g, TQ] = 0.0
-    for q in range(rstart[b0], rstart[b1]):
-        j = int(FJ[q, FJ_PARTNER])
-        FO[j, FX] += FJ[q, FX]
-        FO[j, FY] += FJ[q, FY]
-        FO[j, TQ] += FJ[q, TQ]
+    if gather_slots:
+        for q in range(rstart[b0], rstart[b1]):
+            j = int(FJ[q, FJ_PARTNER])
+            SH[j, FX] += FJ[q, FX]
+            SH[j, FY] += FJ[q, FY]
+            SH[j, TQ] += FJ[q, TQ]
     for i in range(b0, b1):
-        fx = FO[i, FX]
-        fy = FO[i, FY]
-        tq = FO[i, TQ]
+        fx = SH[i, FX]
+        fy = SH[i, FY]
+        tq = SH[i, TQ]
+        SH[i, FX] = 0.0
+        SH[i, FY] = 0.0
+        SH[i, TQ] = 0.0
+        if i < n_mobile:
+            fx += FO[i, FX]
+            fy += FO[i, FY]
+            tq += FO[i, TQ]
         if i >= n_mobile:
             tqa = P[i, X] * fy - P[i, Y] * fx + tq
             tw[0, i - n_mobile] = tqa
@@ -357,14 +375,15 @@ def serial_runs(rstart, n_mobile, n_total, runs):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def integrate_runs(runs, r0, r1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart,
-                   FJ, prm, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
+                   FJ, SH, gather_slots, prm, uc, dt, mode, record, ke, tw, omega, cw, sw,
+                   skin_half2):
     """integrate_run over the index runs runs[r0:r1] = (first, end): a team thread's share."""
     moved = 0
     lc = liquid_constants(prm)
     for r in range(r0, r1):
         moved += integrate_run(runs[r, 0], runs[r, 1], P, A, ref, ext, has_ext, n_mobile,
-                               n_moving, FO, rstart, FJ, lc, uc, dt, mode, record, ke, tw,
-                               omega, cw, sw, skin_half2)
+                               n_moving, FO, rstart, FJ, SH, gather_slots, lc, uc, dt, mode,
+                               record, ke, tw, omega, cw, sw, skin_half2)
     return moved
 
 

@@ -19,7 +19,13 @@ from numba import njit, prange
 
 from instrument.dem import layout as L
 from instrument.dem.config import PHI_MAX, PHI_MIN, DemConfig
-from instrument.dem.kernels import gather, liquid_constants, liquid_forces, pair_forces_range
+from instrument.dem.kernels import (
+    SHARES_SLOTS,
+    gather,
+    liquid_constants,
+    liquid_forces,
+    pair_forces_range,
+)
 from instrument.dem.neighbours import rebuild
 from instrument.dem.sizes import sample_diameters
 from instrument.dem.walls import WallSet, free_area_m2
@@ -123,8 +129,8 @@ def relax(P, A, ref, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, cell_of,
             if status != L.OK:
                 return status, it, omax
         ovl[:] = 0.0
-        pair_forces_range(0, n_mobile, P, start, nbr, shift, act, H, FO, rk, FJ, ovl, 0.0, prm,
-                          cos_s, sin_s)
+        pair_forces_range(0, n_mobile, P, start, nbr, shift, act, H, FO, rk, FJ, FO, act,
+                          SHARES_SLOTS, ovl, 0.0, prm, cos_s, sin_s)
         omax = 0.0
         for i in range(n_mobile):
             omax = max(omax, ovl[i])

@@ -20,6 +20,7 @@ from instrument.dem.kernels import (
     MODE_ACCEL,
     MODE_FINAL,
     MODE_STEP,
+    SHARES_DIRECT,
     integrate_runs,
     kick_drift,
     pair_forces_range,
@@ -150,7 +151,7 @@ def finish(P, n_mobile, n_moving, wall_r, wall_th0, wst, omega, prm, rstart, tw)
 def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_ext, iprm,
               prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid, wgrid, cell_of, cell_start,
               cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H, old_start,
-              old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, uc, runs, samples):
+              old_nbr, old_H, rstart, rk, FO, FJ, SH, ovl, ke, tw, uc, runs, samples):
     """Advance ``nsteps`` steps of ``dt`` with the moving wall at ``omega`` (rad/s).
 
     ``wst`` holds [wall angle phi, phi at the last build, torque sum over these steps,
@@ -194,10 +195,10 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
         record = final or (step + 1) % sample_every == 0
         mode = MODE_FINAL if final else MODE_STEP
         ncontact = pair_forces_range(0, n_mobile, P, start, nbr, shift, act, H, FO, rk, FJ,
-                                     ovl, dt, prm, cos_s, sin_s)
+                                     SH, act, SHARES_DIRECT, ovl, dt, prm, cos_s, sin_s)
         moved = integrate_runs(runs, 0, nruns, P, A, ref, ext, has_ext, n_mobile, n_moving,
-                               FO, rstart, FJ, prm, uc, dt, mode, record, ke, tw, omega, cw,
-                               sw, skin_half2)
+                               FO, rstart, FJ, SH, False, prm, uc, dt, mode, record, ke, tw,
+                               omega, cw, sw, skin_half2)
         if not final:
             wst[0] += omega * dt
         if record:
@@ -217,7 +218,7 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
 @njit(cache=True, error_model="numpy", nogil=True)
 def prime(P, A, ref, ext, has_ext, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid,
           wgrid, cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
-          act, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, uc, runs,
+          act, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, SH, ovl, ke, tw, uc, runs,
           omega):
     """Neighbour build and accelerations at the current state (no motion); returns status."""
     n_mobile = iprm[N_MOBILE]
@@ -227,9 +228,10 @@ def prime(P, A, ref, ext, has_ext, iprm, prm, cos_s, sin_s, wall_r, wall_th0, ws
                           old_H, rstart, rk)
     if status != OK:
         return status
-    pair_forces_range(0, n_mobile, P, start, nbr, shift, act, H, FO, rk, FJ, ovl, 0.0, prm,
-                      cos_s, sin_s)
+    pair_forces_range(0, n_mobile, P, start, nbr, shift, act, H, FO, rk, FJ, SH, act,
+                      SHARES_DIRECT, ovl, 0.0, prm, cos_s, sin_s)
     integrate_runs(runs, 0, nruns, P, A, ref, ext, has_ext, n_mobile, iprm[N_MOVING], FO,
-                   rstart, FJ, prm, uc, 0.0, MODE_ACCEL, True, ke, tw, omega, 1.0, 0.0, 1.0)
+                   rstart, FJ, SH, False, prm, uc, 0.0, MODE_ACCEL, True, ke, tw, omega, 1.0,
+                   0.0, 1.0)
     finish(P, n_mobile, iprm[N_MOVING], wall_r, wall_th0, wst, omega, prm, rstart, tw)
     return OK

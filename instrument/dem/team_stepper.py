@@ -31,6 +31,7 @@ from instrument.dem.kernels import (
     INTEGRATE_BLOCKS,
     MODE_FINAL,
     MODE_STEP,
+    SHARES_BY_PAIR,
     integrate_runs,
     kick_drift,
     pair_forces_range,
@@ -65,8 +66,8 @@ N_CHANNELS = 3  # thread 0's report in out
 @njit(cache=True, error_model="numpy", nogil=True)
 def team_segment(tid, nteam, flags, red, own, runs, trun, out, step0, nsteps, dt, omega,
                  sample_every, t0, P, A, ref, ext, has_ext, iprm, prm, cos_s, sin_s,
-                 wall_rmax, wst, uc, start, nbr, shift, act, H, rk, FO, FJ, rstart, ovl,
-                 ke, tw, samples, nsamp0):
+                 wall_rmax, wst, uc, start, nbr, shift, act, H, rk, FO, FJ, SH, via,
+                 rstart, ovl, ke, tw, samples, nsamp0):
     """Thread ``tid``'s part of steps step0, step0 + 1, ... until a build is due or the end.
 
     The state is at a half step on entry (the opening kick done) and a build, if one was
@@ -114,23 +115,24 @@ def team_segment(tid, nteam, flags, red, own, runs, trun, out, step0, nsteps, dt
         mode = MODE_FINAL if final else MODE_STEP
         tick = cycle_counter()
         nc = pair_forces_range(own[tid, 0], own[tid, 1], P, start, nbr, shift, act, H, FO,
-                               rk, FJ, ovl, dt, prm, cos_s, sin_s)
+                               rk, FJ, SH, via, SHARES_BY_PAIR, ovl, dt, prm, cos_s, sin_s)
         if own[tid, 3] > own[tid, 2]:
             nc += pair_forces_range(own[tid, 2], own[tid, 3], P, start, nbr, shift, act, H,
-                                    FO, rk, FJ, ovl, dt, prm, cos_s, sin_s)
+                                    FO, rk, FJ, SH, via, SHARES_BY_PAIR, ovl, dt, prm, cos_s,
+                                    sin_s)
         red[tid, R_CONTACTS] = nc
         signal(flags, CH_PAIRS, tid, nteam, epoch)
         mv = integrate_runs(runs, r0, r_mid, P, A, ref, ext, has_ext, n_mobile, n_moving, FO,
-                            rstart, FJ, prm, uc, dt, mode, record, ke, tw, omega, cw, sw,
-                            skin_half2)
+                            rstart, FJ, SH, False, prm, uc, dt, mode, record, ke, tw, omega,
+                            cw, sw, skin_half2)
         busy = cycle_counter() - tick
         if not wait_for(flags, CH_PAIRS, tid, nteam, epoch, -1):
             status = ABORTED
             break
         tick = cycle_counter()
         mv += integrate_runs(runs, r_mid, r1, P, A, ref, ext, has_ext, n_mobile, n_moving,
-                             FO, rstart, FJ, prm, uc, dt, mode, record, ke, tw, omega, cw, sw,
-                             skin_half2)
+                             FO, rstart, FJ, SH, True, prm, uc, dt, mode, record, ke, tw,
+                             omega, cw, sw, skin_half2)
         red[tid, R_MOVED] = mv
         red[tid, R_CYCLES] += busy + cycle_counter() - tick
         signal(flags, CH_DONE, tid, nteam, epoch)
@@ -173,7 +175,7 @@ def owner_split(start: np.ndarray, n_mobile: int, shares: np.ndarray) -> np.ndar
 
     The work of disk i is its listed pairs plus one (about the cost of its integration);
     thread t gets the fraction shares[t] of the total. Thread t < nteam - 1 owns c_t:c_{t+1}
-    and the last one c_{nteam-1}:n and 0:c_0, with c_0 at half the last share. The disks
+    and the last one 0:c_0 and c_{nteam-1}:n, with c_0 at half the last share. The disks
     are stored by angular column, so the last range runs across the periodic seam and every
     cut lies inside the sector: the pairs that straddle a cut are owned by the thread below
     it, one cut each, instead of one thread owning those of the seam and of its cut.
@@ -186,7 +188,7 @@ def owner_split(start: np.ndarray, n_mobile: int, shares: np.ndarray) -> np.ndar
     own = np.zeros((nteam, 4), np.int64)
     for t in range(nteam - 1):
         own[t, 0], own[t, 1] = cuts[t], cuts[t + 1]
-    own[-1] = (cuts[-1], n_mobile, 0, cuts[0])
+    own[-1] = (0, cuts[0], cuts[-1], n_mobile)  # ascending: shares add in owner order
     return own
 
 
@@ -213,7 +215,8 @@ def update_speed(speed: np.ndarray, work: np.ndarray, cycles: np.ndarray, steps:
 
 
 def team_runs(P: np.ndarray, own: np.ndarray, start: np.ndarray, nbr: np.ndarray,
-              rstart: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+              rstart: np.ndarray, via: np.ndarray, act: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Each thread's particles to integrate, as index runs: (runs, trun).
 
     Thread t integrates the disks whose pairs it owns (the ranges of ``own``) and the glued
@@ -226,27 +229,32 @@ def team_runs(P: np.ndarray, own: np.ndarray, start: np.ndarray, nbr: np.ndarray
     the others are interior. runs[trun[t, 0]:trun[t, 1]] are t's interior runs and
     runs[trun[t, 1]:trun[t, 2]] its boundary runs; no run is longer than 1/INTEGRATE_BLOCKS
     of the disks, so that it stays in the L1 cache.
+
+    Also sets ``via``: 1 for the pairs whose partner is a boundary particle, whose shares
+    then go through FJ (summed by the partner's thread, in slot order); the others are
+    added directly to SH by the owner, which is then the partner's thread too. ``act`` is
+    set to 1 for every pair, so that each slot of FJ is written at the next step.
     """
     nteam = own.shape[0]
-    n_mobile = int(own[-1, 1])
+    n_mobile = int(own[-1, 3])
     if n_mobile:
-        bounds = np.sort(np.arctan2(P[own[:, 0] % n_mobile, Y], P[own[:, 0] % n_mobile, X])
-                         % (2.0 * np.pi))
+        cut = np.append(own[:-1, 0], own[-1, 2]) % n_mobile  # first disk past each cut
+        bounds = np.sort(np.arctan2(P[cut, Y], P[cut, X]) % (2.0 * np.pi))
     else:
         bounds = np.zeros(nteam)
     runs = np.empty((P.shape[0] + 2 * nteam, 2), np.int64)
     trun = np.zeros((nteam, 3), np.int64)
     count = _assign_runs(P, own, start, nbr, rstart, bounds,
-                         max(1, -(-n_mobile // INTEGRATE_BLOCKS)), runs, trun)
+                         max(1, -(-n_mobile // INTEGRATE_BLOCKS)), runs, trun, via, act)
     return runs[:count].copy(), trun
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _assign_runs(P, own, start, nbr, rstart, bounds, longest, runs, trun):
+def _assign_runs(P, own, start, nbr, rstart, bounds, longest, runs, trun, via, act):
     """team_runs' work: thread of each particle, boundary class, runs; returns run count."""
     nteam = own.shape[0]
     n_total = P.shape[0]
-    n_mobile = own[nteam - 1, 1]
+    n_mobile = own[nteam - 1, 3]
     team_of = np.full(n_total, -1, np.int64)
     for t in range(nteam):
         team_of[own[t, 0]:own[t, 1]] = t
@@ -268,6 +276,9 @@ def _assign_runs(P, own, start, nbr, rstart, bounds, longest, runs, trun):
             j = nbr[q]
             if team_of[j] != team_of[i]:
                 boundary[j] = True
+    for q in range(start[n_mobile]):
+        via[q] = 1 if boundary[nbr[q]] else 0
+        act[q] = 1
     count = 0
     for t in range(nteam):
         trun[t, 0] = count
@@ -315,15 +326,20 @@ def _run_team(nteam: int, args: tuple) -> None:
 def run_steps_team(nteam, nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext,
                    has_ext, iprm, prm, cos_s, sin_s, wall_r, wall_th0, wst, ugrid, wgrid,
                    cell_of, cell_start, cell_list, tmp_j, tmp_s, tmp_n, start, nbr, shift,
-                   act, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, ovl, ke, tw, uc,
-                   runs, samples, speed=None):
+                   act, H, old_start, old_nbr, old_H, rstart, rk, FO, FJ, SH, ovl, ke, tw,
+                   uc, runs, samples, speed=None, via=None):
     """stepper.run_steps on a team of ``nteam`` threads: same arguments, same returns.
+
+    ``via`` (int8, one per listed pair) is the team's own buffer for where each pair's
+    partner share goes (see team_runs); a fresh one is made if none is given.
 
     ``speed`` (nteam floats, updated in place) carries the threads' measured speeds from
     one call to the next, so that the work is split by what each core delivers.
     """
     if speed is None or speed.size != nteam:
         speed = np.ones(nteam)
+    if via is None or via.size < nbr.size:
+        via = np.zeros(nbr.size, np.int8)
     n_mobile = int(iprm[N_MOBILE])
     n_moving = int(iprm[N_MOVING])
     half_skin = 0.5 * float(prm[SKIN])
@@ -352,13 +368,14 @@ def run_steps_team(nteam, nsteps, dt, omega, sample_every, resume, t0, P, A, ref
                 finish(P, n_mobile, n_moving, wall_r, wall_th0, wst, omega, prm, rstart, tw)
                 return status, step, nsamp, 0.0
         own = owner_split(start, n_mobile, speed / speed.sum())
-        team, trun = team_runs(P, own, start, nbr, rstart)
+        team, trun = team_runs(P, own, start, nbr, rstart, via, act)
         red[:, R_CYCLES] = 0
         first = step
         _run_team(nteam, (new_flags(nteam, N_CHANNELS), red, own, team, trun, out,
                           step, nsteps, dt, omega, sample_every, t0, P, A, ref, ext,
                           has_ext, iprm, prm, cos_s, sin_s, wall_rmax, wst, uc, start, nbr,
-                          shift, act, H, rk, FO, FJ, rstart, ovl, ke, tw, samples, nsamp))
+                          shift, act, H, rk, FO, FJ, SH, via, rstart, ovl, ke, tw, samples,
+                          nsamp))
         status = int(out[O_STATUS])
         step = int(out[O_STEP])
         nsamp = int(out[O_NSAMP])

@@ -58,7 +58,7 @@ def test_team_runs_integrate_every_paired_particle_once():
     b = raft.buf
     n = raft.n_mobile
     own = owner_split(b.start, n, np.array([0.5, 0.5]))
-    runs, trun = team_runs(b.P, own, b.start, b.nbr, b.rstart)
+    runs, trun = team_runs(b.P, own, b.start, b.nbr, b.rstart, b.via, b.act)
     count = np.zeros(b.n_total, int)
     team_of = np.full(b.n_total, -1)
     boundary = np.zeros(b.n_total, bool)
@@ -79,6 +79,8 @@ def test_team_runs_integrate_every_paired_particle_once():
     expect[partner[cross]] = True
     assert np.array_equal(boundary, expect)
     assert cross.any() and (~cross).any()
+    # shares for boundary particles go through the slots, all others directly
+    assert np.array_equal(b.via[: b.start[n]] == 1, expect[partner])
 
 
 def test_a_slower_thread_gets_a_smaller_share():
