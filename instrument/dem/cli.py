@@ -11,6 +11,18 @@ import click
 from instrument.validation import ConfigError
 
 
+def _set_threads(threads: int) -> None:
+    """numba's thread count for this process, or a usage error naming the range."""
+    import numba
+
+    limit = numba.config.NUMBA_NUM_THREADS
+    if not 1 <= threads <= limit:
+        raise click.BadParameter(f"{threads} is not in 1 to {limit} (numba's thread limit "
+                                 "on this machine, NUMBA_NUM_THREADS)",
+                                 param_hint="'--threads'")
+    numba.set_num_threads(threads)
+
+
 @click.command("dem")
 @click.argument("scene")
 @click.option("--time", "time_s", type=float, required=True, help="simulated time (s)")
@@ -25,12 +37,12 @@ from instrument.validation import ConfigError
 @click.option("--surface-flow", type=click.Choice(["couette", "rest"]), default="couette",
               show_default=True,
               help="liquid surface velocity for the drag: linear between the walls, or at rest")
-@click.option("--threads", type=int, default=1, show_default=True)
+@click.option("--threads", type=int, default=1, show_default=True,
+              help="threads stepping the raft, 1 to numba's limit (this machine's cores)")
 @click.option("--seed", type=int, default=None, help="override the scene's seed")
 def sim_dem(scene: str, time_s: float, wall_speed: float, out: str, snapshots: int,
             samples: int, surface_flow: str, threads: int, seed: int | None) -> None:
     """Run the DEM raft of SCENE alone for --time seconds and write snapshots and series."""
-    import numba
     from tqdm import tqdm
 
     from instrument.dem.bench import couette_flow
@@ -43,7 +55,7 @@ def sim_dem(scene: str, time_s: float, wall_speed: float, out: str, snapshots: i
         raise click.BadParameter("must be a positive time in s", param_hint="--time")
     if not math.isfinite(wall_speed):
         raise click.BadParameter("must be finite (rad/s)", param_hint="--wall-speed")
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    _set_threads(threads)
     try:
         cfg, scene_seed, name = load_dem_scene(scene)
         run_seed = scene_seed if seed is None else seed
@@ -85,7 +97,8 @@ def sim_dem(scene: str, time_s: float, wall_speed: float, out: str, snapshots: i
 @click.option("--particles", type=int, default=2000, show_default=True)
 @click.option("--phi", type=float, default=0.75, show_default=True)
 @click.option("--steps", type=int, default=20000, show_default=True)
-@click.option("--threads", type=int, default=1, show_default=True)
+@click.option("--threads", type=int, default=1, show_default=True,
+              help="threads stepping the raft, 1 to numba's limit (this machine's cores)")
 @click.option("--cohesion", is_flag=True, help="switch the capillary attraction on")
 @click.option("--rolling", is_flag=True, help="switch rolling resistance on (mu_r = 0.1)")
 @click.option("--settle-steps", type=int, default=2000, show_default=True,
@@ -99,6 +112,8 @@ def bench_dem(particles: int, phi: float, steps: int, threads: int, cohesion: bo
     """Benchmark the DEM engine on the benchmark scene (prints figures, asserts nothing)."""
     from instrument.dem.bench import run_bench
     from instrument.dem.packing import PackingError
+
+    _set_threads(threads)
 
     try:
         result = run_bench(particles, phi, steps, threads, cohesion, rolling,

@@ -79,3 +79,17 @@ def test_bench_dem_prints_one_json_object():
     for key in ("particle_steps_per_s", "jit_s", "max_overlap_frac", "peak_rss_mb"):
         assert key in data
     assert data["particle_steps_per_s"] > 0 and 250 < data["particles"] < 350
+
+
+def test_thread_counts_outside_numbas_limit_are_refused(tmp_path):
+    import numba
+
+    too_many = str(numba.config.NUMBA_NUM_THREADS + 1)
+    for cmd, args in ((sim_dem, [str(small_scene(tmp_path)), "--time", "1e-5", "--wall-speed",
+                                 "0.6", "--out", str(tmp_path / "t.h5")]),
+                      (bench_dem, ["--particles", "300", "--steps", "10"])):
+        for bad in ("0", too_many):
+            res = CliRunner().invoke(cmd, [*args, "--threads", bad])
+            assert res.exit_code == 2, res.output
+            assert "--threads" in res.output and f"{bad} is not in 1 to" in res.output
+    assert not (tmp_path / "t.h5").exists()
