@@ -48,7 +48,7 @@ MODE_ACCEL, MODE_STEP, MODE_FINAL = 0, 1, 2
 SHARES_SLOTS, SHARES_DIRECT, SHARES_BY_PAIR = 0, 1, 2  # where pair_forces puts partner shares
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via, share_mode,
                       ovl, dt, prm, cos_s, sin_s):
     """Forces of the pairs owned by disks i0 <= i < i1: owner sums into FO, partner shares
@@ -373,7 +373,7 @@ def serial_runs(rstart, n_mobile, n_total, runs):
     return count
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def integrate_runs(runs, r0, r1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart,
                    FJ, SH, gather_slots, prm, uc, dt, mode, record, ke, tw, omega, cw, sw,
                    skin_half2):
