@@ -53,7 +53,7 @@ class Buffers:
         self.old_start = np.zeros(n_mobile + 1, np.int64)
         self.rstart = np.zeros(n_total + 1, np.int64)
         self.ovl = np.zeros(max(n_mobile, 1))
-        self.FO = aligned_zeros((n_total, F_COLS))  # sums over the pairs each disk owns
+        self.FO = aligned_zeros((max(n_mobile, 1), F_COLS))  # sums over each disk's own pairs
         self.SH = aligned_zeros((n_total, F_COLS))  # partner shares summed, cleared when read
         self.uc = aligned_zeros((max(n_mobile, 1), 2))  # surface flow at each disk (u/r, spin)
         self.ke = np.zeros(max(n_mobile, 1))

@@ -11,10 +11,11 @@ from __future__ import annotations
 X, Y, VX, VY, W, RAD, INV_M, INV_I = range(8)
 P_COLS = 8
 
-# force rows: FO[i, :] the sum over the pairs that disk i owns (n_total rows: the serial
-# integrator adds the partner shares in place), FJ[rk[k], :] the force of pair k on its
-# partner j (in j's frame, seam rotation applied) and the torque on j, stored at the pair's
-# slot in the reverse list so that each particle's shares are contiguous
+# force rows: FO[i, :] the sum over the pairs that disk i owns; SH[i, :] the sum of the
+# partner shares that particle i receives; FJ[rk[k], :] the force of pair k on its partner j
+# (in j's frame, seam rotation applied) and the torque on j, stored at the pair's slot in
+# the reverse list so that each particle's shares are contiguous (used by a team for its
+# boundary particles, and by the packing)
 FX, FY, TQ = range(3)
 F_COLS = 3
 # FJ rows carry a fourth column: the partner's index (as a float), written with the share,

@@ -1,19 +1,20 @@
 """The time loop on a team of threads that stay inside one compiled loop between builds.
 
 Each of ``nteam`` threads (the caller's and nteam - 1 Python threads, all running nogil
-numba code) owns a range of pair owners, balanced by their listed pairs, and a share of the
-integrator's blocks. A step is: pair forces of the own owners; barrier; gather + integrate
-the own blocks; barrier. Two barriers cost well under a microsecond (sync.py), against
-several microseconds for each of two numba parallel regions per step.
+numba code) owns an angular slice of the disks: the pairs they own (a share balanced by the
+threads' measured speeds) and their integration, with the glued particles of the slice. The
+threads meet through point-to-point flags (sync.py), well under a microsecond each, against
+several microseconds of fork and join for each of the two numba parallel regions a step
+would need. The step itself is described in team_segment.
 
 Every thread takes the same decisions from the same shared numbers (the counts of disks past
 half the skin and of contacts, each thread's in its own row of ``red``, summed in a fixed
-order after a barrier), so the team never disagrees on when to stop. Each thread adds the
-torques on its own glued particles to their running sums (tw[1]); on sampled steps thread 0
-alone sums this step's wall torques, checks the health of the run and writes the sample,
-with one more barrier. When a neighbour build is due, the segment ends and the caller
-builds the list (numba's parallel neighbour kernels, no team thread spinning) and starts the
-next segment; builds are rare (about one per thousand steps in the benchmark).
+order once every thread has signalled), so the team never disagrees on when to stop. Each
+thread adds the torques on its own glued particles to their running sums (tw[1]); on
+sampled steps thread 0 alone sums this step's wall torques, checks the health of the run
+and writes the sample. When a neighbour build is due, the segment ends and the caller
+builds the list (no team thread spinning meanwhile) and starts the next segment; builds are
+rare (about one per 1,300 steps in the benchmark).
 
 The arithmetic of every particle and pair is that of stepper.run_steps, in the same order,
 so one thread and a team give bit-identical results.
