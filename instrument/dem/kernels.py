@@ -75,20 +75,28 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
     grow = 1.0 + (c[9] if c[8] > 0.0 else 0.0)
     rolling = c[5] > 0.0
     ncontact = 0
-    for i in range(i0, i1):
-        xi = P[i, X]
-        yi = P[i, Y]
-        vxi = P[i, VX]
-        vyi = P[i, VY]
-        wi = P[i, W]
-        ri = P[i, RAD]
-        omax0 = ovl[i]
+    # the owner's rows through views that start at i0: numba adds a negative-index
+    # wraparound to every access with a signed index it cannot prove >= 0, and a loop
+    # from a run-time i0 keeps it (48.4 against 42.2 us for the benchmark's pairs); an
+    # index from 0 drops it (42.8 us). Partner rows (j from the list) keep it.
+    Pi = P[i0:]
+    st = start[i0:]
+    FOi = FO[i0:]
+    ovi = ovl[i0:]
+    for i in range(i1 - i0):
+        xi = Pi[i, X]
+        yi = Pi[i, Y]
+        vxi = Pi[i, VX]
+        vyi = Pi[i, VY]
+        wi = Pi[i, W]
+        ri = Pi[i, RAD]
+        omax0 = ovi[i]
         omax = omax0
         nc = 0
         sfx = 0.0
         sfy = 0.0
         stq = 0.0
-        for k in range(start[i], start[i + 1]):
+        for k in range(st[i], st[i + 1]):
             j = nbr[k]
             xj = P[j, X]
             yj = P[j, Y]
@@ -123,7 +131,7 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
                 vxj, vyj = cos_s * vxj - sn * vyj, sn * vxj + cos_s * vyj
             fx, fy, ti, tj, ht, hr, ov, touch = pair_contact(
                 dx, dy, r2, ri, rj, vxi - vxj, vyi - vyj, wi, P[j, W],
-                P[i, INV_M] + P[j, INV_M], H[0, k],
+                Pi[i, INV_M] + P[j, INV_M], H[0, k],
                 H[1, k] if rolling else 0.0, dt, c)
             sfx += fx
             sfy += fy
@@ -148,11 +156,11 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
                 nc += 1
                 if ov > omax * (ri + rj):
                     omax = ov / (ri + rj)
-        FO[i, FX] = sfx
-        FO[i, FY] = sfy
-        FO[i, TQ] = stq
+        FOi[i, FX] = sfx
+        FOi[i, FY] = sfy
+        FOi[i, TQ] = stq
         if omax > omax0:
-            ovl[i] = omax
+            ovi[i] = omax
         ncontact += nc
     return ncontact
 
@@ -268,76 +276,89 @@ def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstar
             SH[j, FX] += FJ[q, FX]
             SH[j, FY] += FJ[q, FY]
             SH[j, TQ] += FJ[q, TQ]
-    for i in range(b0, b1):
-        fx = SH[i, FX]
-        fy = SH[i, FY]
-        tq = SH[i, TQ]
-        SH[i, FX] = 0.0
-        SH[i, FY] = 0.0
-        SH[i, TQ] = 0.0
-        if i < n_mobile:
-            fx += FO[i, FX]
-            fy += FO[i, FY]
-            tq += FO[i, TQ]
-        if i >= n_mobile:
-            tqa = P[i, X] * fy - P[i, Y] * fx + tq
-            tw[0, i - n_mobile] = tqa
-            tw[1, i - n_mobile] += tqa
-            if i < n_mobile + n_moving and mode == MODE_STEP:
-                gx = P[i, X]
-                gy = P[i, Y]
+    # views that start at b0, for the reason given in pair_forces_range: the local index i
+    # is particle b0 + i
+    nm = n_mobile - b0  # local index of the first glued particle
+    nmv = nm + n_moving
+    SHr = SH[b0:]
+    FOr = FO[min(b0, FO.shape[0]):]
+    Pr = P[b0:]
+    twr = tw[:, max(b0 - n_mobile, 0):]
+    ucr = uc[min(b0, uc.shape[0]):]
+    extr = ext[min(b0, ext.shape[0]):]
+    Ar = A[b0:]
+    ker = ke[min(b0, ke.shape[0]):]
+    refr = ref[b0:]
+    for i in range(b1 - b0):
+        fx = SHr[i, FX]
+        fy = SHr[i, FY]
+        tq = SHr[i, TQ]
+        SHr[i, FX] = 0.0
+        SHr[i, FY] = 0.0
+        SHr[i, TQ] = 0.0
+        if i < nm:
+            fx += FOr[i, FX]
+            fy += FOr[i, FY]
+            tq += FOr[i, TQ]
+        if i >= nm:
+            tqa = Pr[i, X] * fy - Pr[i, Y] * fx + tq
+            twr[0, i] = tqa
+            twr[1, i] += tqa
+            if i < nmv and mode == MODE_STEP:
+                gx = Pr[i, X]
+                gy = Pr[i, Y]
                 xn = cw * gx - sw * gy
                 yn = sw * gx + cw * gy
-                P[i, X] = xn
-                P[i, Y] = yn
-                P[i, VX] = -omega * yn
-                P[i, VY] = omega * xn
-                P[i, W] = omega
+                Pr[i, X] = xn
+                Pr[i, Y] = yn
+                Pr[i, VX] = -omega * yn
+                Pr[i, VY] = omega * xn
+                Pr[i, W] = omega
             continue
-        x = P[i, X]
-        y = P[i, Y]
-        vx = P[i, VX]
-        vy = P[i, VY]
-        w = P[i, W]
-        dfx, dfy, dtq = liquid_forces(x, y, vx, vy, w, P[i, RAD], uc[i, 0], uc[i, 1], lc)
+        x = Pr[i, X]
+        y = Pr[i, Y]
+        vx = Pr[i, VX]
+        vy = Pr[i, VY]
+        w = Pr[i, W]
+        dfx, dfy, dtq = liquid_forces(x, y, vx, vy, w, Pr[i, RAD], ucr[i, 0], ucr[i, 1], lc)
         fx += dfx
         fy += dfy
         tq += dtq
         if has_ext:
-            fx += ext[i, 0]
-            fy += ext[i, 1]
-            tq += ext[i, 2]
-        ax = fx * P[i, INV_M]
-        ay = fy * P[i, INV_M]
-        aw = tq * P[i, INV_I]
+            fx += extr[i, 0]
+            fy += extr[i, 1]
+            tq += extr[i, 2]
+        ax = fx * Pr[i, INV_M]
+        ay = fy * Pr[i, INV_M]
+        aw = tq * Pr[i, INV_I]
         if mode != MODE_STEP:  # inside a run the next step recomputes them
-            A[i, 0] = ax
-            A[i, 1] = ay
-            A[i, 2] = aw
+            Ar[i, 0] = ax
+            Ar[i, 1] = ay
+            Ar[i, 2] = aw
         if record:
             ux = vx + half * ax
             uy = vy + half * ay
             uw = w + half * aw
-            ke[i] = 0.5 * ((ux * ux + uy * uy) / P[i, INV_M] + uw * uw / P[i, INV_I])
+            ker[i] = 0.5 * ((ux * ux + uy * uy) / Pr[i, INV_M] + uw * uw / Pr[i, INV_I])
         if mode == MODE_STEP:
             vx += dt * ax
             vy += dt * ay
             w += dt * aw
             x += dt * vx
             y += dt * vy
-            P[i, X] = x
-            P[i, Y] = y
-            P[i, VX] = vx
-            P[i, VY] = vy
-            P[i, W] = w
-            ddx = x - ref[i, 0]
-            ddy = y - ref[i, 1]
+            Pr[i, X] = x
+            Pr[i, Y] = y
+            Pr[i, VX] = vx
+            Pr[i, VY] = vy
+            Pr[i, W] = w
+            ddx = x - refr[i, 0]
+            ddy = y - refr[i, 1]
             if not (ddx * ddx + ddy * ddy <= skin_half2):
                 moved += 1
         elif mode == MODE_FINAL:
-            P[i, VX] = vx + half * ax
-            P[i, VY] = vy + half * ay
-            P[i, W] = w + half * aw
+            Pr[i, VX] = vx + half * ax
+            Pr[i, VY] = vy + half * ay
+            Pr[i, W] = w + half * aw
     return moved
 
 

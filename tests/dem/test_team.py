@@ -11,7 +11,13 @@ import pytest
 from instrument.dem import layout as L
 from instrument.dem.engine import DemRaft
 from instrument.dem.sync import abort_team, new_flags, signal, wait_for
-from instrument.dem.team_stepper import owner_split, owner_work, team_runs, update_speed
+from instrument.dem.team_stepper import (
+    LATE_GAP,
+    owner_split,
+    owner_work,
+    team_runs,
+    update_speed,
+)
 
 from .conftest import make_cfg
 
@@ -71,16 +77,25 @@ def test_team_runs_integrate_every_paired_particle_once():
     paired_glued = np.diff(b.rstart)[n:] > 0
     assert np.all(count[:n] == 1)
     assert np.all(count[n:][paired_glued] == 1) and np.all(count[n:][~paired_glued] == 0)
-    # a boundary particle is exactly one that partners a pair owned by the other thread
+    # every particle that partners a pair owned by the other thread is integrated late
+    # (after the wait for the other's pairs), with the few interior disks between two of
+    # them (team_stepper.LATE_GAP); most disks are integrated early
     owner = np.repeat(np.arange(n), np.diff(b.start))
     partner = b.nbr[: b.start[n]]
     cross = team_of[owner] != team_of[partner]
     expect = np.zeros(b.n_total, bool)
     expect[partner[cross]] = True
-    assert np.array_equal(boundary, expect)
-    assert cross.any() and (~cross).any()
-    # shares for boundary particles go through the slots, all others directly
-    assert np.array_equal(b.via[: b.start[n]] == 1, expect[partner])
+    late = expect.copy()
+    for lo, hi in ((0, n), (n, b.n_total)):
+        idx = np.flatnonzero(expect[lo:hi]) + lo
+        for a, c in zip(idx[:-1], idx[1:], strict=True):
+            if c - a - 1 <= LATE_GAP:
+                late[a + 1:c] = True
+    integrated = count == 1
+    assert np.array_equal(boundary[integrated], late[integrated])
+    assert cross.any() and (~cross).any() and (~boundary[:n]).any()
+    # shares for the particles integrated late go through the slots, all others directly
+    assert np.array_equal(b.via[: b.start[n]] == 1, boundary[partner])
 
 
 def test_a_slower_thread_gets_a_smaller_share():
