@@ -229,9 +229,10 @@ def team_runs(P: np.ndarray, own: np.ndarray, start: np.ndarray, nbr: np.ndarray
     another thread (that thread reads their positions and writes into their share slots);
     they are integrated late, after the wait for the other threads' pairs, together with
     the interior disks that lie between two of them at most LATE_GAP indices apart (fewer,
-    longer runs: 70 runs a thread became 28 in the benchmark). runs[trun[t, 0]:trun[t, 1]]
-    are t's early runs and runs[trun[t, 1]:trun[t, 2]] its late ones; no run is longer
-    than 1/INTEGRATE_BLOCKS of the disks, so that it stays in the L1 cache.
+    longer runs: 69 to 70 runs a thread became 21 to 28 in the benchmark).
+    runs[trun[t, 0]:trun[t, 1]] are t's early runs and runs[trun[t, 1]:trun[t, 2]] its late
+    ones; no run is longer than 1/INTEGRATE_BLOCKS of the disks, so that it stays in the L1
+    cache.
 
     Also sets ``via``: 1 for the pairs whose partner is integrated late, whose shares then
     go through FJ (summed by the partner's integration, in slot order); the others are
