@@ -244,6 +244,21 @@ def liquid_forces(x, y, vx, vy, w, rad, uor, wf, lc):
     return fx, fy, tq
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def turn_wall_row(P, i, omega, cw, sw):
+    """Row i of the moving wall turned by the angle whose cosine and sine are cw, sw, with
+    the wall's rigid-body velocity (omega in rad/s) at its new position."""
+    x = P[i, X]
+    y = P[i, Y]
+    xn = cw * x - sw * y
+    yn = sw * x + cw * y
+    P[i, X] = xn
+    P[i, Y] = yn
+    P[i, VX] = -omega * yn
+    P[i, VY] = omega * xn
+    P[i, W] = omega
+
+
 INTEGRATE_BLOCKS = 16
 
 
@@ -305,15 +320,7 @@ def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstar
             twr[0, i] = tqa
             twr[1, i] += tqa
             if i < nmv and mode == MODE_STEP:
-                gx = Pr[i, X]
-                gy = Pr[i, Y]
-                xn = cw * gx - sw * gy
-                yn = sw * gx + cw * gy
-                Pr[i, X] = xn
-                Pr[i, Y] = yn
-                Pr[i, VX] = -omega * yn
-                Pr[i, VY] = omega * xn
-                Pr[i, W] = omega
+                turn_wall_row(Pr, i, omega, cw, sw)
             continue
         x = Pr[i, X]
         y = Pr[i, Y]
@@ -415,15 +422,7 @@ def kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2):
     half = 0.5 * dt
     for i in range(n_mobile + n_moving):
         if i >= n_mobile:
-            x = P[i, X]
-            y = P[i, Y]
-            xn = cw * x - sw * y
-            yn = sw * x + cw * y
-            P[i, X] = xn
-            P[i, Y] = yn
-            P[i, VX] = -omega * yn
-            P[i, VY] = omega * xn
-            P[i, W] = omega
+            turn_wall_row(P, i, omega, cw, sw)
             continue
         vx = P[i, VX] + half * A[i, 0]
         vy = P[i, VY] + half * A[i, 1]
