@@ -266,7 +266,8 @@ INTEGRATE_BLOCKS = 16
 def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, SH,
                   gather_slots, lc, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
     """Sum the forces on, add drag to, then kick (and drift) the particles b0 <= i < b1
-    (consecutive indices).
+    (consecutive indices, either all disks or all glued particles: the runs never straddle
+    n_mobile).
 
     mode: MODE_ACCEL (accelerations only), MODE_STEP (full kick + drift; the moving wall
     turns by omega dt), MODE_FINAL (closing half kick). With ``record`` the kinetic energy of

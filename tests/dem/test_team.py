@@ -10,6 +10,7 @@ import pytest
 
 from instrument.dem import layout as L
 from instrument.dem.engine import DemRaft
+from instrument.dem.kernels import serial_runs
 from instrument.dem.sync import abort_team, new_flags, signal, wait_for
 from instrument.dem.team_stepper import (
     LATE_GAP,
@@ -74,6 +75,10 @@ def test_team_runs_integrate_every_paired_particle_once():
             count[lo:hi] += 1
             team_of[lo:hi] = t
             boundary[lo:hi] = r >= trun[t, 1]
+    # no run mixes disks and glued particles (integrate_run's views rely on it)
+    serial = b.runs[: serial_runs(b.rstart, n, b.n_total, b.runs)]
+    for rr in (runs, serial):
+        assert not np.any((rr[:, 0] < n) & (rr[:, 1] > n))
     paired_glued = np.diff(b.rstart)[n:] > 0
     assert np.all(count[:n] == 1)
     assert np.all(count[n:][paired_glued] == 1) and np.all(count[n:][~paired_glued] == 0)
