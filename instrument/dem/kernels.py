@@ -259,6 +259,21 @@ def turn_wall_row(P, i, omega, cw, sw):
     P[i, W] = omega
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def store_drifted(P, ref, i, x, y, vx, vy, w, skin_half2):
+    """Row i of P set to a disk's new position (m), velocity (m/s) and spin (rad/s);
+    returns 1 if it is now more than half the skin from its place at the last neighbour
+    build (ref, squared half skin ``skin_half2`` in m^2) or not finite, else 0."""
+    P[i, X] = x
+    P[i, Y] = y
+    P[i, VX] = vx
+    P[i, VY] = vy
+    P[i, W] = w
+    ddx = x - ref[i, 0]
+    ddy = y - ref[i, 1]
+    return 0 if ddx * ddx + ddy * ddy <= skin_half2 else 1
+
+
 INTEGRATE_BLOCKS = 16
 
 
@@ -352,17 +367,8 @@ def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstar
             vx += dt * ax
             vy += dt * ay
             w += dt * aw
-            x += dt * vx
-            y += dt * vy
-            Pr[i, X] = x
-            Pr[i, Y] = y
-            Pr[i, VX] = vx
-            Pr[i, VY] = vy
-            Pr[i, W] = w
-            ddx = x - refr[i, 0]
-            ddy = y - refr[i, 1]
-            if not (ddx * ddx + ddy * ddy <= skin_half2):
-                moved += 1
+            moved += store_drifted(Pr, refr, i, x + dt * vx, y + dt * vy, vx, vy, w,
+                                   skin_half2)
         elif mode == MODE_FINAL:
             Pr[i, VX] = vx + half * ax
             Pr[i, VY] = vy + half * ay
@@ -427,15 +433,6 @@ def kick_drift(P, A, ref, n_mobile, n_moving, dt, omega, cw, sw, skin_half2):
             continue
         vx = P[i, VX] + half * A[i, 0]
         vy = P[i, VY] + half * A[i, 1]
-        P[i, W] += half * A[i, 2]
-        x = P[i, X] + dt * vx
-        y = P[i, Y] + dt * vy
-        P[i, X] = x
-        P[i, Y] = y
-        P[i, VX] = vx
-        P[i, VY] = vy
-        ddx = x - ref[i, 0]
-        ddy = y - ref[i, 1]
-        if not (ddx * ddx + ddy * ddy <= skin_half2):
-            moved += 1
+        moved += store_drifted(P, ref, i, P[i, X] + dt * vx, P[i, Y] + dt * vy, vx, vy,
+                               P[i, W] + half * A[i, 2], skin_half2)
     return moved

@@ -43,6 +43,12 @@ def _element_pointer(context, builder, aryty, ary, idx):
     return cgutils.get_item_pointer(context, builder, aryty, array, [idx])
 
 
+def _call_no_args(builder, name, return_type):
+    """Emit a call of the external (or LLVM intrinsic) function ``name`` without arguments."""
+    fnty = ir.FunctionType(return_type, [])
+    return builder.call(cgutils.get_or_insert_function(builder.module, fnty, name), [])
+
+
 @intrinsic
 def atomic_load(typingctx, arr, idx):
     """arr[idx] read with acquire ordering (never cached in a register by the compiler)."""
@@ -79,9 +85,7 @@ def cpu_relax(typingctx):
 
     def codegen(context, builder, signature, args):
         if _X86:
-            fnty = ir.FunctionType(ir.VoidType(), [])
-            fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.x86.sse2.pause")
-            builder.call(fn, [])
+            _call_no_args(builder, "llvm.x86.sse2.pause", ir.VoidType())
         return context.get_dummy_value()
 
     return sig, codegen
@@ -93,9 +97,7 @@ def os_yield(typingctx):
     sig = types.int32()
 
     def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), [])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "sched_yield")
-        return builder.call(fn, [])
+        return _call_no_args(builder, "sched_yield", ir.IntType(32))
 
     return sig, codegen
 
@@ -143,8 +145,6 @@ def cycle_counter(typingctx):
     sig = types.int64()
 
     def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(64), [])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.readcyclecounter")
-        return builder.call(fn, [])
+        return _call_no_args(builder, "llvm.readcyclecounter", ir.IntType(64))
 
     return sig, codegen
