@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from instrument.dem.contact import contact_coeffs, pair_contact
@@ -78,7 +79,8 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
     # the owner's rows through views that start at i0: numba adds a negative-index
     # wraparound to every access with a signed index it cannot prove >= 0, and a loop
     # from a run-time i0 keeps it (48.4 against 42.2 us for the benchmark's pairs); an
-    # index from 0 drops it (42.8 us). Partner rows (j from the list) keep it.
+    # index from 0 drops it (42.8 us). Partner rows use the index as unsigned (no
+    # wraparound either: 47.4 against 48.8 us for all the benchmark's pairs).
     Pi = P[i0:]
     st = start[i0:]
     FOi = FO[i0:]
@@ -97,7 +99,7 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
         sfy = 0.0
         stq = 0.0
         for k in range(st[i], st[i + 1]):
-            j = nbr[k]
+            j = np.uint64(nbr[k])
             xj = P[j, X]
             yj = P[j, Y]
             s = shift[k]
@@ -277,105 +279,6 @@ def store_drifted(P, ref, i, x, y, vx, vy, w, skin_half2):
 INTEGRATE_BLOCKS = 16
 
 
-@njit(cache=True, error_model="numpy", nogil=True, inline="always")
-def integrate_run(b0, b1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart, FJ, SH,
-                  gather_slots, lc, uc, dt, mode, record, ke, tw, omega, cw, sw, skin_half2):
-    """Sum the forces on, add drag to, then kick (and drift) the particles b0 <= i < b1
-    (consecutive indices, either all disks or all glued particles: the runs never straddle
-    n_mobile).
-
-    mode: MODE_ACCEL (accelerations only), MODE_STEP (full kick + drift; the moving wall
-    turns by omega dt), MODE_FINAL (closing half kick). With ``record`` the kinetic energy of
-    each disk at the integer time is written to ``ke``. Glued particles write the torque
-    about the axis of the forces they receive into tw[0] and add it to tw[1] (each thread
-    keeps to its own particles' entries: no per-step sum over both walls reads all of
-    them). Returns how many disks moved more than half the skin since the last neighbour
-    build (non-finite positions count too).
-
-    The force on a particle is its partner shares, summed in ascending owner order into SH
-    (added there directly by pair_forces, or, with ``gather_slots``, summed here from the
-    particles' rows of FJ, which are contiguous: one flat pass, no per-particle loop whose
-    variable length defeats branch prediction), plus the sum over the pairs it owns (FO).
-    Both ways give the same bits, so any split between threads does. SH is cleared for
-    the next step as it is read.
-    """
-    moved = 0
-    half = 0.5 * dt
-    if gather_slots:
-        for q in range(rstart[b0], rstart[b1]):
-            j = int(FJ[q, FJ_PARTNER])
-            SH[j, FX] += FJ[q, FX]
-            SH[j, FY] += FJ[q, FY]
-            SH[j, TQ] += FJ[q, TQ]
-    # views that start at b0, for the reason given in pair_forces_range: the local index i
-    # is particle b0 + i
-    nm = n_mobile - b0  # local index of the first glued particle
-    nmv = nm + n_moving
-    SHr = SH[b0:]
-    FOr = FO[min(b0, FO.shape[0]):]
-    Pr = P[b0:]
-    twr = tw[:, max(b0 - n_mobile, 0):]
-    ucr = uc[min(b0, uc.shape[0]):]
-    extr = ext[min(b0, ext.shape[0]):]
-    Ar = A[b0:]
-    ker = ke[min(b0, ke.shape[0]):]
-    refr = ref[b0:]
-    for i in range(b1 - b0):
-        fx = SHr[i, FX]
-        fy = SHr[i, FY]
-        tq = SHr[i, TQ]
-        SHr[i, FX] = 0.0
-        SHr[i, FY] = 0.0
-        SHr[i, TQ] = 0.0
-        if i < nm:
-            fx += FOr[i, FX]
-            fy += FOr[i, FY]
-            tq += FOr[i, TQ]
-        if i >= nm:
-            tqa = Pr[i, X] * fy - Pr[i, Y] * fx + tq
-            twr[0, i] = tqa
-            twr[1, i] += tqa
-            if i < nmv and mode == MODE_STEP:
-                turn_wall_row(Pr, i, omega, cw, sw)
-            continue
-        x = Pr[i, X]
-        y = Pr[i, Y]
-        vx = Pr[i, VX]
-        vy = Pr[i, VY]
-        w = Pr[i, W]
-        dfx, dfy, dtq = liquid_forces(x, y, vx, vy, w, Pr[i, RAD], ucr[i, 0], ucr[i, 1], lc)
-        fx += dfx
-        fy += dfy
-        tq += dtq
-        if has_ext:
-            fx += extr[i, 0]
-            fy += extr[i, 1]
-            tq += extr[i, 2]
-        ax = fx * Pr[i, INV_M]
-        ay = fy * Pr[i, INV_M]
-        aw = tq * Pr[i, INV_I]
-        if mode != MODE_STEP:  # inside a run the next step recomputes them
-            Ar[i, 0] = ax
-            Ar[i, 1] = ay
-            Ar[i, 2] = aw
-        if record:
-            ux = vx + half * ax
-            uy = vy + half * ay
-            uw = w + half * aw
-            ker[i] = 0.5 * ((ux * ux + uy * uy) / Pr[i, INV_M] + uw * uw / Pr[i, INV_I])
-        if mode == MODE_STEP:
-            vx += dt * ax
-            vy += dt * ay
-            w += dt * aw
-            moved += store_drifted(Pr, refr, i, x + dt * vx, y + dt * vy, vx, vy, w,
-                                   skin_half2)
-        elif mode == MODE_FINAL:
-            Pr[i, VX] = vx + half * ax
-            Pr[i, VY] = vy + half * ay
-            Pr[i, W] = w + half * aw
-    return moved
-
-
 @njit(cache=True, error_model="numpy", nogil=True)
 def serial_runs(rstart, n_mobile, n_total, runs):
     """The one-thread integration runs into ``runs``; returns their count.
@@ -412,13 +315,101 @@ def serial_runs(rstart, n_mobile, n_total, runs):
 def integrate_runs(runs, r0, r1, P, A, ref, ext, has_ext, n_mobile, n_moving, FO, rstart,
                    FJ, SH, gather_slots, prm, uc, dt, mode, record, ke, tw, omega, cw, sw,
                    skin_half2):
-    """integrate_run over the index runs runs[r0:r1] = (first, end): a team thread's share."""
+    """Sum the forces on, add drag to, then kick (and drift) the particles of the index runs
+    runs[r0:r1] = (b0, b1), each of consecutive indices, either all disks or all glued
+    particles (the runs never straddle n_mobile).
+
+    mode: MODE_ACCEL (accelerations only), MODE_STEP (full kick + drift; the moving wall
+    turns by omega dt), MODE_FINAL (closing half kick). With ``record`` the kinetic energy of
+    each disk at the integer time is written to ``ke``. Glued particles write the torque
+    about the axis of the forces they receive into tw[0] and add it to tw[1] (each thread
+    keeps to its own particles' entries: no per-step sum over both walls reads all of
+    them). Returns how many disks moved more than half the skin since the last neighbour
+    build (non-finite positions count too).
+
+    The force on a particle is its partner shares, summed in ascending owner order into SH
+    (added there directly by pair_forces, or, with ``gather_slots``, summed here from the
+    particles' rows of FJ, which are contiguous: one flat pass, no per-particle loop whose
+    variable length defeats branch prediction), plus the sum over the pairs it owns (FO).
+    Both ways give the same bits, so any split between threads does. SH is cleared for
+    the next step as it is read.
+
+    The loop over the runs is written here rather than as a call per run: numba counts a
+    reference to every array passed to an inlined function, with atomic increments and
+    decrements, which cost about 85 ns a call (a team thread has 20 to 30 runs a step).
+    Indices are unsigned, for the reason given in pair_forces_range.
+    """
     moved = 0
+    half = 0.5 * dt
     lc = liquid_constants(prm)
     for r in range(r0, r1):
-        moved += integrate_run(runs[r, 0], runs[r, 1], P, A, ref, ext, has_ext, n_mobile,
-                               n_moving, FO, rstart, FJ, SH, gather_slots, lc, uc, dt, mode,
-                               record, ke, tw, omega, cw, sw, skin_half2)
+        b0 = runs[r, 0]
+        b1 = runs[r, 1]
+        if gather_slots:
+            for q in range(rstart[b0], rstart[b1]):
+                j = int(FJ[q, FJ_PARTNER])
+                SH[j, FX] += FJ[q, FX]
+                SH[j, FY] += FJ[q, FY]
+                SH[j, TQ] += FJ[q, TQ]
+        if b0 >= n_mobile:
+            for g in range(b0, b1):
+                i = np.uint64(g)
+                m = np.uint64(g - n_mobile)
+                fx = SH[i, FX]
+                fy = SH[i, FY]
+                tq = SH[i, TQ]
+                SH[i, FX] = 0.0
+                SH[i, FY] = 0.0
+                SH[i, TQ] = 0.0
+                tqa = P[i, X] * fy - P[i, Y] * fx + tq
+                tw[0, m] = tqa
+                tw[1, m] += tqa
+                if g - n_mobile < n_moving and mode == MODE_STEP:
+                    turn_wall_row(P, i, omega, cw, sw)
+            continue
+        for d in range(b0, b1):
+            i = np.uint64(d)
+            fx = SH[i, FX] + FO[i, FX]
+            fy = SH[i, FY] + FO[i, FY]
+            tq = SH[i, TQ] + FO[i, TQ]
+            SH[i, FX] = 0.0
+            SH[i, FY] = 0.0
+            SH[i, TQ] = 0.0
+            x = P[i, X]
+            y = P[i, Y]
+            vx = P[i, VX]
+            vy = P[i, VY]
+            w = P[i, W]
+            dfx, dfy, dtq = liquid_forces(x, y, vx, vy, w, P[i, RAD], uc[i, 0], uc[i, 1], lc)
+            fx += dfx
+            fy += dfy
+            tq += dtq
+            if has_ext:
+                fx += ext[i, 0]
+                fy += ext[i, 1]
+                tq += ext[i, 2]
+            ax = fx * P[i, INV_M]
+            ay = fy * P[i, INV_M]
+            aw = tq * P[i, INV_I]
+            if mode != MODE_STEP:  # inside a run the next step recomputes them
+                A[i, 0] = ax
+                A[i, 1] = ay
+                A[i, 2] = aw
+            if record:
+                ux = vx + half * ax
+                uy = vy + half * ay
+                uw = w + half * aw
+                ke[i] = 0.5 * ((ux * ux + uy * uy) / P[i, INV_M] + uw * uw / P[i, INV_I])
+            if mode == MODE_STEP:
+                vx += dt * ax
+                vy += dt * ay
+                w += dt * aw
+                moved += store_drifted(P, ref, i, x + dt * vx, y + dt * vy, vx, vy, w,
+                                       skin_half2)
+            elif mode == MODE_FINAL:
+                P[i, VX] = vx + half * ax
+                P[i, VY] = vy + half * ay
+                P[i, W] = w + half * aw
     return moved
 
 

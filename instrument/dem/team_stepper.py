@@ -227,14 +227,14 @@ def team_runs(P: np.ndarray, own: np.ndarray, start: np.ndarray, nbr: np.ndarray
     cache line). Glued particles without listed pairs are left out, as in
     kernels.serial_runs. Its boundary particles are those that partner a pair owned by
     another thread (that thread reads their positions and writes into their share slots);
-    they are integrated late, after the wait for the other threads' pairs, together with
-    the interior disks that lie between two of them at most LATE_GAP indices apart (fewer,
-    longer runs: 69 to 70 runs a thread became 21 to 28 in the benchmark).
-    runs[trun[t, 0]:trun[t, 1]] are t's early runs and runs[trun[t, 1]:trun[t, 2]] its late
-    ones; no run is longer than 1/INTEGRATE_BLOCKS of the disks, so that it stays in the L1
-    cache.
+    they are integrated late, after the wait for the other threads' pairs (about 25 disks
+    in some 20 short runs a thread in the benchmark: a run costs a few ns since
+    kernels.integrate_runs loops over them itself, so grouping more disks into fewer late
+    runs no longer pays). runs[trun[t, 0]:trun[t, 1]] are t's early runs and
+    runs[trun[t, 1]:trun[t, 2]] its late ones; no run is longer than 1/INTEGRATE_BLOCKS of
+    the disks, so that it stays in the L1 cache.
 
-    Also sets ``via``: 1 for the pairs whose partner is integrated late, whose shares then
+    Also sets ``via``: 1 for the pairs whose partner is a boundary particle, whose shares then
     go through FJ (summed by the partner's integration, in slot order); the others are
     added directly to SH by the owner, which is then the partner's thread too. ``act`` is
     set to 1 for every pair, so that each slot of FJ is written at the next step.
@@ -253,12 +253,9 @@ def team_runs(P: np.ndarray, own: np.ndarray, start: np.ndarray, nbr: np.ndarray
     return runs[:count].copy(), trun
 
 
-LATE_GAP = 24  # interior disks between two boundary ones that are integrated late with them
-
-
 @njit(cache=True, error_model="numpy", nogil=True)
 def _assign_runs(P, own, start, nbr, rstart, bounds, longest, runs, trun, via, act):
-    """team_runs' work: thread of each particle, early or late, runs; returns run count."""
+    """team_runs' work: thread of each particle, boundary or not, runs; returns run count."""
     nteam = own.shape[0]
     n_total = P.shape[0]
     n_mobile = own[nteam - 1, 3]
@@ -283,16 +280,8 @@ def _assign_runs(P, own, start, nbr, rstart, bounds, longest, runs, trun, via, a
             j = nbr[q]
             if team_of[j] != team_of[i]:
                 boundary[j] = True
-    late = boundary.copy()
-    for lo, hi in ((0, n_mobile), (n_mobile, n_total)):
-        last_b = -1
-        for i in range(lo, hi):
-            if boundary[i]:
-                if last_b >= 0 and i - last_b - 1 <= LATE_GAP:
-                    late[last_b + 1:i] = True
-                last_b = i
     for q in range(start[n_mobile]):
-        via[q] = 1 if late[nbr[q]] else 0
+        via[q] = 1 if boundary[nbr[q]] else 0
         act[q] = 1
     count = 0
     for t in range(nteam):
@@ -300,7 +289,7 @@ def _assign_runs(P, own, start, nbr, rstart, bounds, longest, runs, trun, via, a
         for side in range(2):
             last = -2
             for i in range(n_total):
-                if team_of[i] != t or late[i] != (side == 1):
+                if team_of[i] != t or boundary[i] != (side == 1):
                     continue
                 if i == last + 1 and i != n_mobile and i - runs[count - 1, 0] < longest:
                     runs[count - 1, 1] = i + 1

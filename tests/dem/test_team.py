@@ -13,7 +13,6 @@ from instrument.dem.engine import DemRaft
 from instrument.dem.kernels import serial_runs
 from instrument.dem.sync import abort_team, new_flags, signal, wait_for
 from instrument.dem.team_stepper import (
-    LATE_GAP,
     owner_split,
     owner_work,
     team_runs,
@@ -75,7 +74,7 @@ def test_team_runs_integrate_every_paired_particle_once():
             count[lo:hi] += 1
             team_of[lo:hi] = t
             boundary[lo:hi] = r >= trun[t, 1]
-    # no run mixes disks and glued particles (integrate_run's views rely on it)
+    # no run mixes disks and glued particles (integrate_runs relies on it)
     serial = b.runs[: serial_runs(b.rstart, n, b.n_total, b.runs)]
     for rr in (runs, serial):
         assert not np.any((rr[:, 0] < n) & (rr[:, 1] > n))
@@ -83,19 +82,12 @@ def test_team_runs_integrate_every_paired_particle_once():
     assert np.all(count[:n] == 1)
     assert np.all(count[n:][paired_glued] == 1) and np.all(count[n:][~paired_glued] == 0)
     # every particle that partners a pair owned by the other thread is integrated late
-    # (after the wait for the other's pairs), with the few interior disks between two of
-    # them (team_stepper.LATE_GAP); most disks are integrated early
+    # (after the wait for the other's pairs), and no other; most disks are integrated early
     owner = np.repeat(np.arange(n), np.diff(b.start))
     partner = b.nbr[: b.start[n]]
     cross = team_of[owner] != team_of[partner]
-    expect = np.zeros(b.n_total, bool)
-    expect[partner[cross]] = True
-    late = expect.copy()
-    for lo, hi in ((0, n), (n, b.n_total)):
-        idx = np.flatnonzero(expect[lo:hi]) + lo
-        for a, c in zip(idx[:-1], idx[1:], strict=True):
-            if c - a - 1 <= LATE_GAP:
-                late[a + 1:c] = True
+    late = np.zeros(b.n_total, bool)
+    late[partner[cross]] = True
     integrated = count == 1
     assert np.array_equal(boundary[integrated], late[integrated])
     assert cross.any() and (~cross).any() and (~boundary[:n]).any()
