@@ -228,11 +228,14 @@ def team_runs(P: np.ndarray, own: np.ndarray, start: np.ndarray, nbr: np.ndarray
     kernels.serial_runs. Its boundary particles are those that partner a pair owned by
     another thread (that thread reads their positions and writes into their share slots);
     they are integrated late, after the wait for the other threads' pairs (about 25 disks
-    in some 20 short runs a thread in the benchmark: a run costs a few ns since
-    kernels.integrate_runs loops over them itself, so grouping more disks into fewer late
-    runs no longer pays). runs[trun[t, 0]:trun[t, 1]] are t's early runs and
-    runs[trun[t, 1]:trun[t, 2]] its late ones; no run is longer than 1/INTEGRATE_BLOCKS of
-    the disks, so that it stays in the L1 cache.
+    in some 20 short runs a thread in the benchmark: since kernels.integrate_runs loops
+    over the runs itself, grouping more disks into fewer late runs no longer pays).
+    runs[trun[t, 0]:trun[t, 1]] are t's early runs and runs[trun[t, 1]:trun[t, 2]] its
+    late ones. No late run is longer than 1/INTEGRATE_BLOCKS of the disks, so that its
+    partner slots and rows stay in the L1 cache between the gather and the kick; early runs
+    (no gather) are as long as they come, since a run that starts elsewhere in memory costs
+    more than its loop: 42 to 46 early runs a thread became 36 to 38, and the team went from
+    45.4 to 44.9 us per step.
 
     Also sets ``via``: 1 for the pairs whose partner is a boundary particle, whose shares then
     go through FJ (summed by the partner's integration, in slot order); the others are
@@ -291,7 +294,8 @@ def _assign_runs(P, own, start, nbr, rstart, bounds, longest, runs, trun, via, a
             for i in range(n_total):
                 if team_of[i] != t or boundary[i] != (side == 1):
                     continue
-                if i == last + 1 and i != n_mobile and i - runs[count - 1, 0] < longest:
+                if i == last + 1 and i != n_mobile and (side == 0 or
+                                                        i - runs[count - 1, 0] < longest):
                     runs[count - 1, 1] = i + 1
                 else:
                     runs[count, 0] = i

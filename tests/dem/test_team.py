@@ -10,7 +10,7 @@ import pytest
 
 from instrument.dem import layout as L
 from instrument.dem.engine import DemRaft
-from instrument.dem.kernels import serial_runs
+from instrument.dem.kernels import INTEGRATE_BLOCKS, serial_runs
 from instrument.dem.sync import abort_team, new_flags, signal, wait_for
 from instrument.dem.team_stepper import (
     owner_split,
@@ -74,6 +74,13 @@ def test_team_runs_integrate_every_paired_particle_once():
             count[lo:hi] += 1
             team_of[lo:hi] = t
             boundary[lo:hi] = r >= trun[t, 1]
+    # late runs stay short enough for the L1 cache; early runs are as long as they come
+    longest = -(-n // INTEGRATE_BLOCKS)
+    for t in range(2):
+        late_runs = runs[trun[t, 1]:trun[t, 2]]
+        assert np.all(late_runs[:, 1] - late_runs[:, 0] <= longest)
+    assert max(int(np.max(runs[trun[t, 0]:trun[t, 1], 1] - runs[trun[t, 0]:trun[t, 1], 0]))
+               for t in range(2)) > longest
     # no run mixes disks and glued particles (integrate_runs relies on it)
     serial = b.runs[: serial_runs(b.rstart, n, b.n_total, b.runs)]
     for rr in (runs, serial):
