@@ -59,8 +59,8 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
     of SH at once (one thread: owners run in ascending order, so each partner's shares are
     added in ascending owner order); SHARES_SLOTS stores it at slot ``rk[k]`` of FJ, its
     place in the reverse list (pairs grouped by partner, owners ascending), to be summed
-    later by the partner's integration (flat_gather) in the same order; SHARES_BY_PAIR does
-    either as ``via[k]`` says (a team: shares for a partner that another thread's pairs also
+    later by the gather of the partner's integration in the same order; SHARES_BY_PAIR
+    does either as ``via[k]`` says (a team: shares for a partner that another thread's pairs also
     reach go through FJ, the others directly). A thread of a team runs its own owners; the
     writes of two threads never overlap (owner rows of FO, rows of SH of its own particles,
     the pairs' slots of FJ, H and act).
@@ -283,9 +283,9 @@ INTEGRATE_BLOCKS = 16
 def serial_runs(rstart, n_mobile, n_total, runs):
     """The one-thread integration runs into ``runs``; returns their count.
 
-    INTEGRATE_BLOCKS equal runs of consecutive disks (short enough that a run's rows of FO,
-    FJ and P stay in the L1 cache between its flat force pass and its integration), then
-    the runs of consecutive glued particles that have listed pairs. A glued particle
+    INTEGRATE_BLOCKS equal runs of consecutive disks (one thread gathers no slots, so the
+    cut only matters to a team's late runs; consecutive runs cost nothing extra), then the
+    runs of consecutive glued particles that have listed pairs. A glued particle
     without pairs feels no force until the next neighbour build, so it is skipped: its
     torque stays zero (tw[0] is cleared at each build) and, on the moving wall, its
     position is set exactly at each build and at the end of a run (place_moving_wall).
