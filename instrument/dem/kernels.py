@@ -215,8 +215,14 @@ def sample_flow(P, n_mobile, prm, ugrid, wgrid, uc):
     moves less than half the skin, so the drag uses u at a radius off by at most skin/2
     (relative error below (du/dr) skin / (2 u), ~1e-3 for the Couette flow of the cell).
     """
+    sample_flow_range(P, 0, n_mobile, prm, ugrid, wgrid, uc)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def sample_flow_range(P, i0, i1, prm, ugrid, wgrid, uc):
+    """sample_flow for the disks i0:i1 (a team thread's share of a build)."""
     lc = liquid_constants(prm)
-    for i in range(n_mobile):
+    for i in range(i0, i1):
         a, b = flow_at(P[i, X], P[i, Y], lc, ugrid, wgrid)
         uc[i, 0] = a
         uc[i, 1] = b

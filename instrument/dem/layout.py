@@ -46,3 +46,11 @@ N_IPRM = 4
 # status codes returned by the stepper (the last two only inside the team stepper)
 OK, ERR_OVERLAP, ERR_NONFINITE, ERR_ESCAPED, ERR_CAPACITY, ERR_SPEED, NEED_BUILD, ABORTED = (
     range(8))
+
+# a team of threads (team_stepper, team_build): columns of its shared integer table
+# red[t, :] (one 64-byte row per thread, each written by its own thread only) ...
+(R_CONTACTS, R_MOVED, R_STATUS, R_CYCLES, R_NONFINITE, R_OVERFLOW, R_PAIRS) = range(7)
+RED_COLS = 8
+# ... and its flag channels (sync.py), each with its own epoch count
+CH_PAIRS, CH_DONE, CH_CHECKED, CH_BUILD = range(4)
+N_CHANNELS = 4

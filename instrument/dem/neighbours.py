@@ -49,8 +49,14 @@ def _rot(x, y, c, s):
 @njit(cache=True, error_model="numpy", nogil=True)
 def wrap_mobile(P, A, n_mobile, sector, cos_s, sin_s):
     """Bring disks that left [0, Theta) back through the seam; returns non-finite count."""
+    return wrap_mobile_range(P, A, 0, n_mobile, sector, cos_s, sin_s)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def wrap_mobile_range(P, A, i0, i1, sector, cos_s, sin_s):
+    """wrap_mobile for the disks i0:i1 (a team thread's share of a build)."""
     bad = 0
-    for i in range(n_mobile):
+    for i in range(i0, i1):
         x = P[i, X]
         y = P[i, Y]
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -140,13 +146,21 @@ def bin_cells(P, prm, cell_of, cell_start, cell_list):
 def find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
                tmp_j, tmp_s, tmp_n):
     """Candidate partners of each mobile disk into (tmp_j, tmp_s); returns overflow count."""
+    return find_pairs_range(P, 0, n_mobile, prm, cos_s, sin_s, cell_of, cell_start,
+                            cell_list, tmp_j, tmp_s, tmp_n)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def find_pairs_range(P, i0, i1, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
+                     tmp_j, tmp_s, tmp_n):
+    """find_pairs for the disks i0:i1: each disk's candidates depend on positions only."""
     nr = int(prm[GRID_NR])
     nt = int(prm[GRID_NT])
     grow = 1.0 + (prm[COH_RANGE] if prm[COH_F] > 0.0 else 0.0)
     skin = prm[SKIN]
     cap = tmp_j.shape[1]
     over = 0
-    for i in range(n_mobile):
+    for i in range(i0, i1):
         c = cell_of[i]
         ir = c // nt
         it = c - ir * nt
@@ -191,9 +205,11 @@ def find_pairs(P, n_mobile, prm, cos_s, sin_s, cell_of, cell_start, cell_list,
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, act, H,
-                old_start, old_nbr, old_H):
-    for i in range(n_mobile):
+def fill_pairs_range(i0, i1, tmp_j, tmp_s, start, nbr, shift, act, H, old_start, old_nbr,
+                     old_H):
+    """The listed pairs of the disks i0:i1 from their candidates (start already set), each
+    with the spring history of the same pair in the old list (zero for a new pair)."""
+    for i in range(i0, i1):
         base = start[i]
         for c in range(start[i + 1] - base):
             k = base + c
@@ -213,10 +229,9 @@ def _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, act, H,
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
-             old_start, old_nbr, old_H, rstart, rk):
-    """CSR list from the candidates, history carried over, reverse list; returns pairs or -1."""
-    n_total = P.shape[0]
+def list_starts(n_mobile, tmp_n, start, nbr, H, old_start, old_nbr, old_H):
+    """Keep the old list (for its histories) and set the new CSR starts; returns the pair
+    count, or -1 if the list's capacity is too small."""
     total = 0
     for i in range(n_mobile):
         total += tmp_n[i]
@@ -229,10 +244,14 @@ def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
     start[0] = 0
     for i in range(n_mobile):
         start[i + 1] = start[i] + tmp_n[i]
-    _fill_pairs(P, n_mobile, tmp_j, tmp_s, start, nbr, shift, act, H,
-                old_start, old_nbr, old_H)
+    return total
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def reverse_list(n_mobile, n_total, start, nbr, rstart, rk):
+    """Pairs by partner: rstart (CSR over all particles) and rk, pair k's partner slot."""
     rstart[:] = 0
-    for k in range(total):
+    for k in range(start[n_mobile]):
         rstart[nbr[k] + 1] += 1
     for i in range(n_total):
         rstart[i + 1] += rstart[i]
@@ -242,6 +261,26 @@ def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
             j = nbr[k]
             rk[k] = fill[j]  # slot of pair k's partner share in the reverse list
             fill[j] += 1
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def store_reference(P, ref, i0, i1):
+    """Positions of particles i0:i1 at this build, against which their moves are measured."""
+    for i in range(i0, i1):
+        ref[i, 0] = np.float32(P[i, X])
+        ref[i, 1] = np.float32(P[i, Y])
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
+             old_start, old_nbr, old_H, rstart, rk):
+    """CSR list from the candidates, history carried over, reverse list; returns pairs or -1."""
+    total = list_starts(n_mobile, tmp_n, start, nbr, H, old_start, old_nbr, old_H)
+    if total < 0:
+        return -1
+    fill_pairs_range(0, n_mobile, tmp_j, tmp_s, start, nbr, shift, act, H, old_start,
+                     old_nbr, old_H)
+    reverse_list(n_mobile, P.shape[0], start, nbr, rstart, rk)
     return total
 
 
@@ -260,7 +299,5 @@ def rebuild(P, A, ref, n_mobile, prm, cos_s, sin_s, wall_r, wall_th0, phi, omega
     if assemble(P, n_mobile, tmp_j, tmp_s, tmp_n, start, nbr, shift, act, H,
                 old_start, old_nbr, old_H, rstart, rk) < 0:
         return ERR_CAPACITY
-    for i in range(P.shape[0]):
-        ref[i, 0] = np.float32(P[i, X])
-        ref[i, 1] = np.float32(P[i, Y])
+    store_reference(P, ref, 0, P.shape[0])
     return OK

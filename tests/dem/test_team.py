@@ -9,15 +9,10 @@ import numpy as np
 import pytest
 
 from instrument.dem import layout as L
-from instrument.dem.engine import DemRaft
+from instrument.dem.engine import DemInstabilityError, DemRaft
 from instrument.dem.kernels import INTEGRATE_BLOCKS, serial_runs
 from instrument.dem.sync import abort_team, new_flags, signal, wait_for
-from instrument.dem.team_stepper import (
-    owner_split,
-    owner_work,
-    team_runs,
-    update_speed,
-)
+from instrument.dem.team_plan import owner_split, owner_work, team_runs, update_speed
 
 from .conftest import make_cfg
 
@@ -41,6 +36,45 @@ def test_any_team_and_any_split_give_the_bits_of_one_thread():
         assert np.array_equal(a.velocities_m_s, b.velocities_m_s)
         assert np.array_equal(a.spins_rad_s, b.spins_rad_s)
         assert ref.buf.wst[3] == team.buf.wst[3] > 1  # same neighbour builds, several
+        assert_same_list(ref, team)
+
+
+def assert_same_list(ref: DemRaft, team: DemRaft) -> None:
+    """The neighbour list a team built (shared between its threads) is one thread's."""
+    a, b = ref.buf, team.buf
+    m = a.n_pairs
+    assert m == b.n_pairs > 0
+    assert np.array_equal(a.start, b.start) and np.array_equal(a.rstart, b.rstart)
+    for name in ("nbr", "shift", "rk"):
+        assert np.array_equal(getattr(a, name)[:m], getattr(b, name)[:m]), name
+    assert np.array_equal(a.H[:, :m], b.H[:, :m])
+    assert np.array_equal(a.ref, b.ref) and np.array_equal(a.uc, b.uc)
+
+
+def test_a_team_build_that_runs_out_of_room_grows_the_list_and_goes_on():
+    rafts = []
+    for threads in (1, 2):
+        cfg = make_cfg(surface_fraction=0.78, cohesion_force_factor=0.3)
+        raft = DemRaft.from_config(cfg, 5)
+        raft.threads = threads
+        b = raft.buf
+        b.tmp_j = np.zeros((b.tmp_j.shape[0], 2), np.int32)  # room for 2 candidates a disk
+        b.tmp_s = np.zeros((b.tmp_s.shape[0], 2), np.int8)
+        raft.run(600, raft.dt_s, 2.0, lambda r: 0.03 * (0.0345 - r) / 0.0045,
+                 sample_every=97)
+        assert b.tmp_j.shape[1] >= 8  # grown at least twice
+        rafts.append(raft)
+    one, team = rafts
+    assert np.array_equal(one.state().positions_m, team.state().positions_m)
+    assert_same_list(one, team)
+
+
+def test_a_team_stops_a_non_finite_disk_at_the_build_with_a_clear_error():
+    for threads in (1, 2):
+        raft = sheared(threads, steps=50)
+        raft.buf.P[3, L.X] = np.nan
+        with pytest.raises(DemInstabilityError, match="non-finite"):
+            raft.run(100, raft.dt_s, 2.0)
 
 
 def test_owner_split_covers_every_disk_once_with_the_shares_asked():
@@ -64,7 +98,8 @@ def test_team_runs_integrate_every_paired_particle_once():
     b = raft.buf
     n = raft.n_mobile
     own = owner_split(b.start, n, np.array([0.5, 0.5]))
-    runs, trun = team_runs(b.P, own, b.start, b.nbr, b.rstart, b.via, b.act)
+    longest = -(-n // INTEGRATE_BLOCKS)
+    runs, trun = team_runs(b.P, own, b.start, b.nbr, b.rstart, b.via, b.act, longest)
     count = np.zeros(b.n_total, int)
     team_of = np.full(b.n_total, -1)
     boundary = np.zeros(b.n_total, bool)
@@ -75,7 +110,6 @@ def test_team_runs_integrate_every_paired_particle_once():
             team_of[lo:hi] = t
             boundary[lo:hi] = r >= trun[t, 1]
     # late runs stay short enough for the L1 cache; early runs are as long as they come
-    longest = -(-n // INTEGRATE_BLOCKS)
     for t in range(2):
         late_runs = runs[trun[t, 1]:trun[t, 2]]
         assert np.all(late_runs[:, 1] - late_runs[:, 0] <= longest)
