@@ -25,6 +25,7 @@ from drivers.rheometer import Rheometer
 from drivers.transport import ZmqBackend
 from protocols import metadata
 from protocols.cli_files import export_command, report_command
+from protocols.interrupt import GuardedBackend, InterruptGuard
 from protocols.launcher import EmbeddedEmulator, LauncherError, attach_instrument_commands
 from protocols.monitor import StreamMonitor
 from protocols.procedure import builtin_names, load_procedure, parse_assignments
@@ -182,13 +183,14 @@ def run_command(
     wall_start = time.perf_counter()
     try:
         with ExitStack() as stack:
+            guard = stack.enter_context(InterruptGuard())
             address = connect
             if address is None:
                 emulator = stack.enter_context(EmbeddedEmulator(proc.scene or "blank"))
                 address = emulator.control
                 if stream == EMBEDDED_STREAM:
                     stream = emulator.stream
-            timed = TimedBackend(ZmqBackend(address, timeout_s=timeout_s))
+            timed = TimedBackend(GuardedBackend(ZmqBackend(address, timeout_s=timeout_s), guard))
             rheo = stack.enter_context(Rheometer(timed))
             monitor = stack.enter_context(StreamMonitor(stream)) if stream else None
             bar = stack.enter_context(ProgressBar(proc.total_points, disable=quiet))
