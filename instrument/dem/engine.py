@@ -96,9 +96,13 @@ class DemRaft:
         self.has_ext = False  # external forces set (tests, later coupling)
         self._field_set = False  # a non-zero surface flow is loaded
         self._team_speed = np.ones(1)  # threads' relative speeds (team_stepper balancing)
-        # threads stepping the raft; None: numba.get_num_threads() of the calling thread
-        # (1: stepper.run_steps; more: team_stepper, bit-identical results)
+        # threads stepping the raft; None: numba.get_num_threads() of the calling thread.
+        # Any count runs team_stepper (on one thread it is 2.5 % faster than stepper.run_steps:
+        # 74.6 against 76.5 us a step of the benchmark, medians of five runs each);
+        # serial_loop picks stepper.run_steps, the reference loop, for one thread (tests).
+        # All give bit-identical results.
         self.threads: int | None = None
+        self.serial_loop = False
         self.ids = np.arange(n_tot, dtype=np.int64)
         self.free_area_m2 = free_area_m2(cfg.r_in_m, cfg.r_out_m, self.sector, walls)
         self._prime()
@@ -249,7 +253,7 @@ class DemRaft:
                     self.wall_r, self.wall_th0, b.wst, self.ugrid, self.wgrid,
                     *b.neighbour_args(), b.FO, b.FJ, b.SH, b.ovl, b.ke, b.tw, b.uc, b.runs,
                     samples[nsamp:])
-            if nteam == 1:
+            if nteam == 1 and self.serial_loop:
                 status, steps, ns, bad = run_steps(*args)
             else:
                 if self._team_speed.size != nteam:

@@ -159,7 +159,8 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, P, A, ref, ext, has_e
     over the steps, then over the particles).
     Returns (status, steps done, samples written, bad value). ``resume`` skips the opening
     half kick when a previous call stopped for more list capacity (state at a half step).
-    This is the one-thread loop; team_stepper.run_steps_team splits the same steps between
+    This is the reference one-thread loop (DemRaft.serial_loop; the engine runs a team of
+    one instead, which is faster); team_stepper.run_steps_team splits the same steps between
     threads with bit-identical results.
     """
     n_mobile = iprm[N_MOBILE]

@@ -17,10 +17,12 @@ from instrument.dem.team_plan import owner_split, owner_work, team_runs, update_
 from .conftest import make_cfg
 
 
-def sheared(threads: int, seed: int = 3, steps: int = 1200, speed=None) -> DemRaft:
+def sheared(threads: int, seed: int = 3, steps: int = 1200, speed=None,
+            serial: bool = False) -> DemRaft:
     cfg = make_cfg(surface_fraction=0.78, cohesion_force_factor=0.3)
     raft = DemRaft.from_config(cfg, seed)
     raft.threads = threads
+    raft.serial_loop = serial
     if speed is not None:
         raft._team_speed = np.asarray(speed, float)
     raft.run(steps, raft.dt_s, 2.0, lambda r: 0.03 * (0.0345 - r) / 0.0045, sample_every=97)
@@ -28,8 +30,8 @@ def sheared(threads: int, seed: int = 3, steps: int = 1200, speed=None) -> DemRa
 
 
 def test_any_team_and_any_split_give_the_bits_of_one_thread():
-    ref = sheared(1)
-    for threads, speed in ((2, None), (2, [0.25, 1.75]), (3, [1.0, 0.2, 1.8])):
+    ref = sheared(1, serial=True)  # stepper.run_steps, the reference loop
+    for threads, speed in ((1, None), (2, None), (2, [0.25, 1.75]), (3, [1.0, 0.2, 1.8])):
         team = sheared(threads, speed=speed)
         a, b = ref.state(), team.state()
         assert np.array_equal(a.positions_m, b.positions_m), (threads, speed)
@@ -53,10 +55,11 @@ def assert_same_list(ref: DemRaft, team: DemRaft) -> None:
 
 def test_a_team_build_that_runs_out_of_room_grows_the_list_and_goes_on():
     rafts = []
-    for threads in (1, 2):
+    for threads, serial in ((1, True), (1, False), (2, False)):
         cfg = make_cfg(surface_fraction=0.78, cohesion_force_factor=0.3)
         raft = DemRaft.from_config(cfg, 5)
         raft.threads = threads
+        raft.serial_loop = serial  # (1, True): the reference loop and its own build
         b = raft.buf
         b.tmp_j = np.zeros((b.tmp_j.shape[0], 2), np.int32)  # room for 2 candidates a disk
         b.tmp_s = np.zeros((b.tmp_s.shape[0], 2), np.int8)
@@ -64,14 +67,15 @@ def test_a_team_build_that_runs_out_of_room_grows_the_list_and_goes_on():
                  sample_every=97)
         assert b.tmp_j.shape[1] >= 8  # grown at least twice
         rafts.append(raft)
-    one, team = rafts
-    assert np.array_equal(one.state().positions_m, team.state().positions_m)
-    assert_same_list(one, team)
+    one = rafts[0]
+    for team in rafts[1:]:
+        assert np.array_equal(one.state().positions_m, team.state().positions_m)
+        assert_same_list(one, team)
 
 
 def test_a_team_stops_a_non_finite_disk_at_the_build_with_a_clear_error():
-    for threads in (1, 2):
-        raft = sheared(threads, steps=50)
+    for threads, serial in ((1, True), (1, False), (2, False)):
+        raft = sheared(threads, steps=50, serial=serial)
         raft.buf.P[3, L.X] = np.nan
         with pytest.raises(DemInstabilityError, match="non-finite"):
             raft.run(100, raft.dt_s, 2.0)
