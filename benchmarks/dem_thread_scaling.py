@@ -60,6 +60,7 @@ def main() -> None:
                               "jit_s": round(result["jit_s"], 3),
                               "max_overlap_frac": result["max_overlap_frac"],
                               "peak_rss_mb": round(result["peak_rss_mb"], 1),
+                              "steal_s": result.get("steal_s"),
                               "load_average_1min": result["load_average_1min"]}),
                   flush=True)
     pair_ratios = [one / two for one, two in zip(us[1], us[2], strict=True)]

@@ -41,6 +41,18 @@ def sized_config(cfg: DemConfig, particles: int, phi: float) -> DemConfig:
     return replace(cfg, sector_angle_rad=sector, r_out_m=r_out, surface_fraction=phi)
 
 
+def steal_seconds() -> float | None:
+    """CPU time the hypervisor gave to others while this machine's vCPUs wanted to run (s,
+    summed over the CPUs, from /proc/stat; None where there is none). On a virtual machine
+    it tells a benchmark taken while the host was busy from one taken on a quiet host."""
+    try:
+        with open("/proc/stat") as stat:
+            fields = stat.readline().split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def couette_flow(cfg: DemConfig, omega: float):
     """Linear surface flow between the turning wall and the fixed one."""
     r_move = cfg.r_in_m if cfg.moving_wall == "inner" else cfg.r_out_m
@@ -75,10 +87,12 @@ def run_bench(particles: int, phi: float, steps: int, threads: int, cohesion: bo
     if settle_steps > 0:
         raft.run(settle_steps, raft.dt_s, omega, flow, sample_every=settle_steps)
     builds0 = raft.buf.wst[3]
+    steal0 = steal_seconds()
     t0, c0 = time.perf_counter(), time.process_time()
     res = raft.run(steps, raft.dt_s, omega, flow, sample_every=max(1, steps // 20))
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
+    steal1 = steal_seconds()
     n = raft.n_mobile
     return {
         "particle_steps_per_s": n * steps / wall,
@@ -108,4 +122,5 @@ def run_bench(particles: int, phi: float, steps: int, threads: int, cohesion: bo
         "gap_m": cfg.r_out_m - cfg.r_in_m,
         "threading_layer": numba.threading_layer(),
         "load_average_1min": os.getloadavg()[0],
+        "steal_s": None if steal0 is None or steal1 is None else steal1 - steal0,
     }

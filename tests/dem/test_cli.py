@@ -79,6 +79,8 @@ def test_bench_dem_prints_one_json_object():
     for key in ("particle_steps_per_s", "jit_s", "max_overlap_frac", "peak_rss_mb"):
         assert key in data
     assert data["particle_steps_per_s"] > 0 and 250 < data["particles"] < 350
+    # the host's steal time over the timed steps: a non-negative share of the wall time
+    assert data["steal_s"] is None or 0.0 <= data["steal_s"] <= 2.0 * data["wall_s"] + 0.02
 
 
 def test_thread_counts_outside_numbas_limit_are_refused(tmp_path):
