@@ -4,8 +4,10 @@ Why: one run of `rheo bench dem` varies by 1 to 5 % from the next on this machin
 stalls, the state of the caches and of the host), about as much as the margin of the
 two-thread target (1.7 x). This runs the benchmark command itself, each run in a fresh
 process, alternating one and two threads so that a drift of the machine hits both alike,
-and prints every run, then the medians, their ratio and the ratio of each pair. Asserts
-nothing.
+and prints every run, then the medians, their ratio and the ratio of each pair. Before
+and after, a check of the machine itself (two_core_slowdown: a compute kernel and an L2
+cache sweep alone and on both cores at once; 1.0 when the cores do not slow each other)
+shows whether the host gave the two vCPUs two cores of their own. Asserts nothing.
 
     python benchmarks/dem_thread_scaling.py [--pairs 10] [--steps 20000] [--cohesion]
         [--settle-steps 2000] [--particles 2000] [--phi 0.75]
@@ -18,6 +20,61 @@ import json
 import statistics
 import subprocess
 import sys
+import threading
+import time
+
+import numpy as np
+from numba import njit
+
+
+@njit(nogil=True, cache=False)
+def _fp_chains(n: int) -> float:
+    """Four dependent multiply-add chains: compute only, no memory traffic."""
+    a = b = c = d = 1.0
+    for _ in range(n):
+        a = a * 0.9999999 + 1e-7
+        b = b * 0.9999998 + 1e-7
+        c = c * 0.9999997 + 1e-7
+        d = d * 0.9999996 + 1e-7
+    return a + b + c + d
+
+
+@njit(nogil=True, cache=False)
+def _sweep(x: np.ndarray, y: np.ndarray, reps: int) -> float:
+    """y = 0.999 y + 0.001 x over arrays that stay in the core's L2 cache."""
+    for _ in range(reps):
+        for i in range(x.size):
+            y[i] = 0.999 * y[i] + 0.001 * x[i]
+    return y[0]
+
+
+def core_check() -> dict:
+    """What two busy cores of this machine give: each kernel alone, then on both cores at
+    once (two threads); a factor of 1 means the two cores do not slow each other. On a
+    virtual machine this changes with where the host runs the vCPUs."""
+    _fp_chains(10)
+    x1, y1, x2, y2 = (np.ones(12_800) for _ in range(4))  # 200 kB for each pair
+    _sweep(x1, y1, 1)
+
+    def seconds(fn, *args) -> float:
+        t0 = time.perf_counter()
+        fn(*args)
+        return time.perf_counter() - t0
+
+    out = {}
+    for name, first, second in (("fp_chains", (_fp_chains, 60_000_000),
+                                 (_fp_chains, 60_000_000)),
+                                ("l2_sweep", (_sweep, x1, y1, 20_000),
+                                 (_sweep, x2, y2, 20_000))):
+        alone = seconds(*first)
+        other: list[float] = []
+        worker = threading.Thread(
+            target=lambda a=second, o=other: o.append(seconds(*a)))
+        worker.start()
+        both = seconds(*first)
+        worker.join()
+        out[name] = round(max(both, other[0]) / alone, 3)
+    return out
 
 
 def bench_once(args: argparse.Namespace, threads: int) -> dict:
@@ -47,6 +104,8 @@ def main() -> None:
     if args.pairs < 1:
         parser.error("--pairs must be at least 1")
 
+    cores_before = core_check()
+    print(json.dumps({"core_check_before": cores_before}), flush=True)
     us: dict[int, list[float]] = {1: [], 2: []}
     rate: dict[int, list[float]] = {1: [], 2: []}
     for pair in range(args.pairs):
@@ -63,6 +122,7 @@ def main() -> None:
                               "steal_s": result.get("steal_s"),
                               "load_average_1min": result["load_average_1min"]}),
                   flush=True)
+    cores_after = core_check()
     pair_ratios = [one / two for one, two in zip(us[1], us[2], strict=True)]
     median = {t: statistics.median(us[t]) for t in us}
     print(json.dumps({
@@ -74,6 +134,7 @@ def main() -> None:
         "ratio_of_medians": round(median[1] / median[2], 3),
         "median_pair_ratio": round(statistics.median(pair_ratios), 3),
         "pair_ratios": sorted(round(r, 3) for r in pair_ratios),
+        "two_core_slowdown": {"before": cores_before, "after": cores_after},
     }))
 
 
