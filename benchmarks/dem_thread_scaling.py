@@ -7,7 +7,8 @@ process, alternating one and two threads so that a drift of the machine hits bot
 and prints every run, then the medians, their ratio and the ratio of each pair. Before
 and after, a check of the machine itself (two_core_slowdown: a compute kernel and an L2
 cache sweep alone and on both cores at once; 1.0 when the cores do not slow each other)
-shows whether the host gave the two vCPUs two cores of their own. Asserts nothing.
+shows whether the host gave the two vCPUs two cores of their own, and the round trip of a
+flag between two threads (flag_round_trip_us) how far apart it put them. Asserts nothing.
 
     python benchmarks/dem_thread_scaling.py [--pairs 10] [--steps 20000] [--cohesion]
         [--settle-steps 2000] [--particles 2000] [--phi 0.75]
@@ -25,6 +26,8 @@ import time
 
 import numpy as np
 from numba import njit
+
+from instrument.dem.sync import new_flags, signal, wait_for
 
 
 @njit(nogil=True, cache=False)
@@ -46,6 +49,32 @@ def _sweep(x: np.ndarray, y: np.ndarray, reps: int) -> float:
         for i in range(x.size):
             y[i] = 0.999 * y[i] + 0.001 * x[i]
     return y[0]
+
+
+@njit(nogil=True, cache=False)
+def _ping_pong(flags: np.ndarray, tid: int, rounds: int) -> int:
+    """Thread 0 signals, thread 1 answers, ``rounds`` times: the team's flag round trip."""
+    for epoch in range(1, rounds + 1):
+        if tid == 0:
+            signal(flags, 0, 0, 2, epoch)
+            wait_for(flags, 0, 0, 2, epoch, 1)
+        else:
+            wait_for(flags, 0, 1, 2, epoch, 0)
+            signal(flags, 0, 1, 2, epoch)
+    return rounds
+
+
+def flag_round_trip_us(rounds: int = 200_000) -> float:
+    """Mean round trip (us) of a flag between two threads, as the DEM team's threads meet:
+    the cost of one cache line going to the other core and back."""
+    _ping_pong(new_flags(2, 1), 0, 0)
+    flags = new_flags(2, 1)
+    other = threading.Thread(target=_ping_pong, args=(flags, 1, rounds))
+    t0 = time.perf_counter()
+    other.start()
+    _ping_pong(flags, 0, rounds)
+    other.join()
+    return round((time.perf_counter() - t0) / rounds * 1e6, 3)
 
 
 def core_check() -> dict:
@@ -74,6 +103,7 @@ def core_check() -> dict:
         both = seconds(*first)
         worker.join()
         out[name] = round(max(both, other[0]) / alone, 3)
+    out["flag_round_trip_us"] = flag_round_trip_us()
     return out
 
 
