@@ -9,8 +9,9 @@ every source file of the packages that compile with ``cache=True`` and, when the
 differs from the one stored beside the cache, deletes those packages' cached machine code
 (``*.nbi``, ``*.nbc``) before anything loads it; numba then compiles afresh once.
 
-Covered: the in-tree cache (``__pycache__`` next to the sources, numba's default) and a
-cache under ``NUMBA_CACHE_DIR`` when that is set.
+Covered: the in-tree cache (``__pycache__`` next to the sources, numba's default), the
+cache under ``NUMBA_CACHE_DIR`` when that is set, and numba's user-wide cache (where it
+goes when the tree cannot be written), located as numba itself locates them.
 """
 
 from __future__ import annotations
@@ -35,12 +36,23 @@ def source_digest(root: Path, packages: tuple[str, ...] = JIT_PACKAGES) -> str:
 
 
 def _cache_dirs(root: Path, packages: tuple[str, ...]) -> list[Path]:
-    """Folders that may hold these packages' cached machine code."""
-    dirs = [root / package for package in packages]
-    user_dir = os.environ.get("NUMBA_CACHE_DIR")
+    """Folders where numba may keep these packages' cached machine code: ``__pycache__``
+    next to each source folder, and the folder numba derives for it under
+    ``NUMBA_CACHE_DIR`` or under the user-wide cache (used when the tree is read-only)."""
+    from numba.core import caching, config  # only when the cache is to be dropped
+    from numba.misc.appdirs import AppDirs
+
+    bases = [Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)]
+    user_dir = os.environ.get("NUMBA_CACHE_DIR") or config.CACHE_DIR
     if user_dir:
-        # numba mirrors the source tree (without its drive or leading slash) under it
-        dirs += [Path(user_dir) / str(d.resolve()).lstrip(os.sep) for d in list(dirs)]
+        bases.append(Path(user_dir))
+    dirs = []
+    for package in packages:
+        for source in sorted({p.parent for p in (root / package).rglob("*.py")}):
+            dirs.append(source / "__pycache__")
+            sub = caching.UserProvidedCacheLocator.get_suitable_cache_subpath(
+                str(source / "__init__.py"))
+            dirs += [base / sub for base in bases]
     return dirs
 
 
@@ -58,7 +70,7 @@ def refresh(root: Path | None = None, packages: tuple[str, ...] = JIT_PACKAGES) 
     removed = 0
     for folder in _cache_dirs(root, packages):
         for pattern in ("*.nbi", "*.nbc"):
-            for path in folder.rglob(pattern):
+            for path in folder.glob(pattern):
                 try:
                     path.unlink()
                     removed += 1

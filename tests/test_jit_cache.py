@@ -42,7 +42,11 @@ def test_a_cache_under_numba_cache_dir_is_dropped_too(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(user))
     src = tmp_path / "src"
     make_tree(src)
-    mirrored = user / str((src / "dem").resolve()).lstrip("/")
+    from numba.core import caching
+
+    sub = caching.UserProvidedCacheLocator.get_suitable_cache_subpath(
+        str(src / "dem" / "loop.py"))
+    mirrored = user / sub  # where numba puts loop.py's cache under NUMBA_CACHE_DIR
     mirrored.mkdir(parents=True)
     stale = mirrored / "loop.run-3.py311.nbi"
     stale.write_bytes(b"index")
