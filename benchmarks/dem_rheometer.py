@@ -14,7 +14,9 @@ threads) and one after the other (one thread), and the cost of one coupling peri
 DEM, liquid and rotor. load: the scene's load time with an empty packing cache, then with the
 packings cached. splitting: the steady torque in CSR at a coupling period of 2 ms and of 1 ms,
 block averages. face-value: the instrument's steady torque in CSR against the two sectors run
-alone at the same wall speed (``rheo sim dem``'s engine and packing) plus the blank's torque.
+alone at the same wall speed (``rheo sim dem``'s engine and packing) plus the blank's torque
+over the same window of the same CSR start (the liquid spins up over ~10 s, far longer than a
+DEM run: the blank's steady torque is printed beside it, not compared).
 css: torque steps from rest in CSS, the rotor's speed and angle against time (creep and stop
 below the raft's yield, flow above it).
 """
@@ -50,10 +52,14 @@ def scene_file(folder: Path, base: str, **raft: float) -> Path:
     return path
 
 
+def block_means(values: np.ndarray, blocks: int = 5) -> np.ndarray:
+    """Means of ``blocks`` consecutive, nearly equal parts."""
+    return np.array([p.mean() for p in np.array_split(np.asarray(values, float), blocks)])
+
+
 def block_mean(values: np.ndarray, blocks: int = 5) -> tuple[float, float]:
     """Mean and standard error from ``blocks`` consecutive block means."""
-    parts = np.array_split(np.asarray(values, float), blocks)
-    means = np.array([p.mean() for p in parts])
+    means = block_means(values, blocks)
     return float(means.mean()), float(means.std(ddof=1) / math.sqrt(blocks))
 
 
@@ -62,10 +68,11 @@ ROTOR_SETTLE_S = 0.4
 
 
 def steady_csr(scene: Path | str, speed: float, strain: float, settle_strain: float = 1.0,
-               blocks: int = 5) -> dict:
+               blocks: int = 5, period_s: float | None = None) -> dict:
     """CSR at ``speed``: the instrument's torque (trace means) and the raft's torque per
     exchange, block-averaged over ``strain`` strain units after ``settle_strain`` strain units
-    (and at least ROTOR_SETTLE_S, for the speed controller)."""
+    (and at least ROTOR_SETTLE_S, for the speed controller). ``period_s``: the averaging
+    step, by default the raft's coupling period (a scene without a raft needs it given)."""
     from granular_raft.instrument.emulator import Emulator
 
     emu = Emulator(scene)
@@ -80,19 +87,21 @@ def steady_csr(scene: Path | str, speed: float, strain: float, settle_strain: fl
     started = time.perf_counter()
     emu.process(max(settle_strain * per_strain, ROTOR_SETTLE_S))
     rows, raft = [], []
-    period = emu.raft.coupling_period_s
+    period = period_s or emu.raft.coupling_period_s
     n = max(blocks, round(strain * per_strain / period))
     for _ in range(n):
         rows.append(emu.process(period)["rheometer"])
-        raft.append(sum(emu.raft.sector_torques_n_m.values()))
+        raft.append(sum(emu.raft.sector_torques_n_m.values()) if emu.raft else 0.0)
     trace = np.concatenate(rows)
     torque, torque_se = block_mean(trace[:, 1], blocks)
+    torque_blocks = block_means(trace[:, 1], blocks)
     raft_mean, raft_se = block_mean(np.array(raft), blocks)
     return {"speed_rad_s": speed, "torque_n_m": torque, "torque_se_n_m": torque_se,
             "raft_torque_n_m": raft_mean, "raft_torque_se_n_m": raft_se,
             "measured_speed_rad_s": float(trace[:, 2].mean()), "sim_s": emu.sim_time_s,
             "wall_s": time.perf_counter() - started, "strain": strain,
-            "coupling_period_s": period, "disks": emu.raft.particle_count}
+            "coupling_period_s": period, "disks": emu.raft.particle_count if emu.raft else 0,
+            "torque_block_means_n_m": torque_blocks.tolist()}
 
 
 @click.group()
@@ -229,7 +238,8 @@ def splitting(scene: str, omega: float, strain: float, sector: float | None,
 @click.option("--save/--no-save", "keep", default=False)
 def face_value(scene: str, speeds: str, strain: float, sector: float | None,
                keep: bool) -> None:
-    """Instrument torque = both sectors alone (rheo sim dem's engine) + the blank, in CSR."""
+    """Instrument torque = both sectors alone (rheo sim dem's engine) + the blank over the
+    same CSR window, in CSR."""
     from granular_raft.instrument.emulator import build_liquid
     from granular_raft.instrument.rafts.dem.bench import couette_flow
     from granular_raft.instrument.rafts.dem.engine import DemRaft
@@ -245,6 +255,8 @@ def face_value(scene: str, speeds: str, strain: float, sector: float | None,
         blank_per_speed = build_liquid(blank).steady_torque_per_speed_n_m_s() + blank.rheometer[
             "bearing_friction_n_m_s"]
         for omega in (float(s) for s in speeds.split(",")):
+            blank_window = steady_csr("blank", omega, strain,
+                                      period_s=loaded.raft.coupling_period_s)
             coupled = steady_csr(path, omega, strain)
             alone = {}
             per_strain = loaded.geometry["outer_gap_m"] / (loaded.geometry[
@@ -258,18 +270,31 @@ def face_value(scene: str, speeds: str, strain: float, sector: float | None,
                 torques = [-raft.advance(period, omega, flow).wall_torque_n_m
                            for _ in range(max(5, round(strain * per_strain / period)))]
                 alone[gap] = block_mean(np.array(torques))
-            expected = sum(m for m, _ in alone.values()) + blank_per_speed * omega
-            expected_se = math.sqrt(sum(se**2 for _, se in alone.values()))
-            diff = coupled["torque_n_m"] - expected
-            se = math.hypot(coupled["torque_se_n_m"], expected_se)
+            # paired blocks: the liquid's spin-up is the same trend in both traces and
+            # cancels in the block-wise difference, which leaves the raft's share and noise
+            paired = (np.array(coupled["torque_block_means_n_m"])
+                      - np.array(blank_window["torque_block_means_n_m"]))
+            measured = float(paired.mean())
+            measured_se = float(paired.std(ddof=1) / math.sqrt(paired.size))
+            alone_sum = sum(m for m, _ in alone.values())
+            alone_se = math.sqrt(sum(se**2 for _, se in alone.values()))
+            expected = alone_sum + blank_window["torque_n_m"]
+            se = math.hypot(measured_se, alone_se)
+            sigma = (measured - alone_sum) / se
             click.echo(f"Omega {omega:g} rad/s: instrument {coupled['torque_n_m']:.5e} +- "
-                       f"{coupled['torque_se_n_m']:.1e}; sectors alone + blank "
-                       f"{expected:.5e} +- {expected_se:.1e} N m; difference {diff / se:+.2f}"
-                       " sigma")
+                       f"{coupled['torque_se_n_m']:.1e}; sectors alone + blank over the "
+                       f"window {expected:.5e} N m (blank {blank_window['torque_n_m']:.4e}, "
+                       f"steady {blank_per_speed * omega:.4e}); instrument - blank, paired "
+                       f"blocks, {measured:.5e} +- {measured_se:.1e} against sectors alone "
+                       f"{alone_sum:.5e} +- {alone_se:.1e}: {sigma:+.2f} sigma")
             results.append({"speed_rad_s": omega, "instrument": coupled,
                             "alone_n_m": {g: list(v) for g, v in alone.items()},
-                            "blank_n_m": blank_per_speed * omega, "expected_n_m": expected,
-                            "expected_se_n_m": expected_se, "difference_sigma": diff / se})
+                            "blank_window": blank_window,
+                            "blank_steady_n_m": blank_per_speed * omega,
+                            "expected_total_n_m": expected,
+                            "instrument_minus_blank_n_m": [measured, measured_se],
+                            "sectors_alone_n_m": [alone_sum, alone_se],
+                            "difference_sigma": sigma})
     if keep:
         save("dem-rheometer-face-value", f"python benchmarks/dem_rheometer.py face-value "
              f"--scene {scene} --speeds {speeds} --strain {strain}" +

@@ -76,5 +76,8 @@ def register(group: click.Group) -> None:
         from granular_raft.instrument.flowcurve.cli import sim_flow_curve
 
         sim.add_command(sim_flow_curve, "flow-curve")
+        from granular_raft.instrument.calibrate.cli import calibrate
+
+        group.add_command(calibrate)
     group.add_command(sim)
     group.add_command(bench)

@@ -18,6 +18,7 @@ NO_RAFT = "none"
 BUILTIN: dict[str, str] = {
     "bingham": "granular_raft.instrument.rafts.bingham.model:BinghamRaft",
     "dem": "granular_raft.instrument.rafts.dem.model:DemRaftModel",
+    "dem-calibrated": "granular_raft.instrument.rafts.calibrated.model:DemCalibratedRaft",
 }
 
 _registered: dict[str, type] = {}

@@ -46,7 +46,8 @@ TOP_FIELDS = [
             note=f"the {kind.name} device") for kind in DEVICE_KINDS),
     Field("numerics", "section", fields=NUMERICS_FIELDS),
     Field("raft", "any", optional=True,
-          note="raft model section; model: none, or a registered raft model (bingham, dem)"),
+          note="raft model section; model: none, or a registered raft model "
+               "(bingham, dem, dem-calibrated)"),
 ]
 
 

@@ -41,6 +41,8 @@ INSTRUMENT_COMMANDS: dict[str, str] = {
     "sim": "Run one physics engine of the emulator on its own.",
     "bench": "Benchmarks of the emulator's engines (print figures, never assert them).",
     "scenes": "List the built-in scenes, each with its one-line description.",
+    "calibrate": "Measure the calibration table of SCENE's DEM sectors (both gaps' flow "
+                 "curves) on dask.",
 }
 """The commands that instrument/cli/__init__.py ``register`` adds, with their short help:
 what ``rheo --help`` lists without importing the emulator (numba and all; a test checks this

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from granular_raft.instrument.cache_dirs import cache_dir as cache_root
 from granular_raft.instrument.rafts.dem.config import DemConfig
 from granular_raft.instrument.rafts.dem.walls import WallSet
 
@@ -29,12 +30,7 @@ _CODE = ("packing.py", "walls.py", "sizes.py", "geometry.py", "kernels.py", "con
 
 def cache_dir() -> Path:
     """Where packings are kept."""
-    base = os.environ.get("GRANULAR_RAFT_CACHE")
-    if base:
-        return Path(base) / "packings"
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    root = Path(xdg) if xdg else Path.home() / ".cache"
-    return root / "granular-raft" / "packings"
+    return cache_root("packings")
 
 
 def _code_digest() -> str:

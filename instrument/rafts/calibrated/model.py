@@ -1,0 +1,234 @@
+"""The DEM-calibrated raft: a Bingham raft whose tau_0 and eta_s come from the DEM's own sectors.
+
+Scene section ``raft: {model: dem-calibrated, ...}``: every key of a DEM raft
+(:data:`~..dem.config.DEM_RAFT_FIELDS`), so that a calibrated scene states exactly the
+physics of its face-value DEM scene and shares its calibration key
+(:func:`~.table.physics_key`), plus ``stick_speed_rad_s`` (the Bingham raft's Karnopp band).
+At load the key's table is looked up (:func:`~.table.find_table`), one Bingham law is fitted
+to both gaps' flow curves (:mod:`.fit`) and the raft on the rheometer is the Bingham raft of
+that law, with its compiled fast path (:mod:`..bingham.model`). It carries no particles: a
+camera renders the synthetic raft of a constitutive model. Physics and assumptions:
+docs/calibrated-raft.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from granular_raft.instrument.flowcurve.spec import (
+    capillary_time_s,
+    fixed_wall_radius_m,
+    moving_wall_radius_m,
+)
+from granular_raft.instrument.rafts.base import RaftCell
+from granular_raft.instrument.rafts.bingham.config import BinghamRaftConfig
+from granular_raft.instrument.rafts.bingham.model import BinghamRaft
+from granular_raft.instrument.rafts.calibrated.fit import FitError, FitResult, fit_bingham
+from granular_raft.instrument.rafts.calibrated.table import (
+    GAPS,
+    CalibrationTable,
+    TableError,
+    find_table,
+    physics_key,
+    table_locations,
+)
+from granular_raft.instrument.rafts.dem.config import DemConfig, dem_sector_configs
+from granular_raft.instrument.validation import ConfigError, Field, validate_section
+
+KEY = "dem-calibrated"
+OWN_FIELDS = (
+    Field("stick_speed_rad_s", "float", 1e-6, minimum=1e-12, maximum=1e-2,
+          note="rad/s; Karnopp stick band of the Bingham raft (as raft model bingham)"),
+)
+"""Keys of the section beyond the DEM raft's (they do not enter the calibration key)."""
+RADIUS_REL_TOL = 1e-9
+
+
+class CalibrationTableProblem(ConfigError, TableError):
+    """A scene whose calibration table exists but cannot be used (names the file and field).
+
+    A ConfigError, so that every scene loader reports it as a scene problem, and a TableError.
+    """
+
+
+@dataclass(frozen=True)
+class CalibratedRaftConfig:
+    """A validated calibrated raft: its DEM sectors, table, fit and the Bingham law it runs.
+
+    The Bingham raft's fields are repeated as properties (phi, tau_0, eta_s, ...), so that
+    code reading a constitutive raft's config (the camera, steady solvers) reads this one too.
+    """
+
+    sectors: Mapping[str, DemConfig]
+    key: str
+    table: CalibrationTable
+    table_path: str
+    fit: FitResult
+    bingham: BinghamRaftConfig
+    source: str
+
+    @property
+    def phi(self) -> float:
+        return self.bingham.phi
+
+    @property
+    def particle_diameter_m(self) -> float:
+        return self.sectors["outer"].particle_diameter_m
+
+    @property
+    def sigma_n_m(self) -> float:
+        return self.bingham.sigma_n_m
+
+    @property
+    def capillary_time_s(self) -> float:
+        return self.bingham.capillary_time_s
+
+    @property
+    def yield_stress_n_m(self) -> float:
+        return self.bingham.yield_stress_n_m
+
+    @property
+    def surface_viscosity_n_s_m(self) -> float:
+        return self.bingham.surface_viscosity_n_s_m
+
+    @property
+    def stick_speed_rad_s(self) -> float:
+        return self.bingham.stick_speed_rad_s
+
+    @property
+    def viscosity_from_law(self) -> bool:
+        return False
+
+    def sector(self, gap: str | None = None) -> DemConfig:
+        """The DEM sector of ``gap`` (default: the outer one) the law was calibrated on."""
+        return self.sectors["outer" if gap is None else gap]
+
+    def describe(self) -> str:
+        """The fitted law and where it comes from, for people."""
+        return (f"dem-calibrated raft (phi = {self.phi:g}): {self.fit.describe()}; "
+                f"table {self.table_path} (key {self.key})")
+
+
+def _command_scene(scene: Mapping[str, Any], source: str) -> str:
+    """How the user names this scene on the command line."""
+    if source.startswith("<built-in scene"):
+        return str(scene.get("name", source))
+    return source
+
+
+def calibrated_sectors(section: Mapping[str, Any], scene: Mapping[str, Any],
+                       source: str) -> tuple[dict[str, DemConfig], dict[str, Any]]:
+    """The two DEM sectors a calibrated ``raft:`` section states, and its own keys.
+
+    ``scene`` needs the validated ``geometry`` and ``liquid`` sections. ``gap`` may be
+    omitted (it is "both"); any other value is refused. Needs no table (``rheo calibrate``
+    uses it to find what to measure).
+    """
+    if not isinstance(section, Mapping):
+        raise ConfigError(source, "raft", section, "allowed: a mapping with a key 'model'")
+    names = {f.name for f in OWN_FIELDS}
+    own = validate_section({k: v for k, v in section.items() if k in names}, OWN_FIELDS,
+                           source, "raft")
+    dem = {k: v for k, v in section.items() if k not in names}
+    dem["model"] = "dem"
+    dem.setdefault("gap", "both")
+    if dem["gap"] != "both":
+        raise ConfigError(source, "raft.gap", dem["gap"],
+                          "allowed: 'both' (the calibrated raft fills both gaps, its table "
+                          "holds a flow curve of each gap's sector)")
+    return dem_sector_configs(dem, scene["geometry"], scene["liquid"], source), own
+
+
+def _problem(source: str, path: str, message: str, scene_name: str) -> CalibrationTableProblem:
+    """The scene error of an unusable table; ``message`` is prefixed with the file unless it
+    names it already."""
+    where = message if message.startswith(path) else f"{path}: {message}"
+    return CalibrationTableProblem(
+        source, "raft.model", KEY, f"its calibration table cannot be used: {where}; remake it "
+        f"with `rheo calibrate {scene_name}`")
+
+
+def _check_matches(table: CalibrationTable, sectors: Mapping[str, DemConfig], path: str) -> None:
+    """The table's radii and scales are the scene's (they are in the key: a hand-edited or
+    foreign file fails here)."""
+    for gap in GAPS:
+        cfg, curve = sectors[gap], table.gaps[gap]
+        for name, ours in (("moving_wall_radius_m", moving_wall_radius_m(cfg)),
+                           ("fixed_wall_radius_m", fixed_wall_radius_m(cfg))):
+            theirs = getattr(curve, name)
+            if not math.isclose(theirs, ours, rel_tol=RADIUS_REL_TOL):
+                raise TableError(f"{path}: gaps.{gap}.{name} = {theirs!r}, but the scene's "
+                                 f"{gap} sector has {ours!r}")
+    cfg = sectors["outer"]
+    for name, ours in (("sigma_n_m", cfg.sigma_n_m), ("capillary_time_s", capillary_time_s(cfg))):
+        theirs = getattr(table, name)
+        if not math.isclose(theirs, ours, rel_tol=RADIUS_REL_TOL):
+            raise TableError(f"{path}: {name} = {theirs!r}, but the scene has {ours!r}")
+
+
+def calibrated_config(section: Mapping[str, Any], scene: Mapping[str, Any],
+                      source: str) -> CalibratedRaftConfig:
+    """Validate the section, find its table, fit the law (errors: see the module doc)."""
+    sectors, own = calibrated_sectors(section, scene, source)
+    key = physics_key(sectors)
+    scene_name = _command_scene(scene, source)
+    places = table_locations(key)
+    try:
+        table = find_table(key)
+    except TableError as err:
+        path = next((str(p) for p in places if p.exists()), str(places[0]))
+        raise _problem(source, path, str(err), scene_name) from None
+    if table is None:
+        raise ConfigError(
+            source, "raft.model", KEY,
+            f"no calibration table for this scene's DEM physics (key {key}) in "
+            f"{places[0].parent} or {places[1].parent}; make one with "
+            f"`rheo calibrate {scene_name}`")
+    path = str(next(p for p in places if p.exists()))
+    try:
+        _check_matches(table, sectors, path)
+        fit = fit_bingham(table)
+    except (TableError, FitError) as err:
+        raise _problem(source, path, str(err), scene_name) from None
+    outer = sectors["outer"]
+    bingham = BinghamRaftConfig(
+        phi=outer.surface_fraction, sigma_n_m=outer.sigma_n_m,
+        capillary_time_s=capillary_time_s(outer), yield_stress_n_m=fit.tau_0_n_m,
+        surface_viscosity_n_s_m=fit.eta_s_n_s_m, stick_speed_rad_s=own["stick_speed_rad_s"],
+        viscosity_from_law=False)
+    return CalibratedRaftConfig(sectors=sectors, key=key, table=table, table_path=path,
+                                fit=fit, bingham=bingham, source=source)
+
+
+class DemCalibratedRaft(BinghamRaft):
+    """The Bingham raft of the law fitted to the scene's DEM sectors (compiled fast path)."""
+
+    key: ClassVar[str] = KEY
+    surface: ClassVar[str] = "raft"
+
+    @staticmethod
+    def parse(section: Mapping[str, Any], scene: Mapping[str, Any],
+              source: str) -> CalibratedRaftConfig:
+        return calibrated_config(section, scene, source)
+
+    @classmethod
+    def build(cls, config: CalibratedRaftConfig, cell: RaftCell, liquid_period_s: float,
+              seed: int) -> DemCalibratedRaft:
+        return cls(config, cell, liquid_period_s)
+
+    def __init__(self, config: CalibratedRaftConfig, cell: RaftCell,
+                 liquid_period_s: float) -> None:
+        super().__init__(config.bingham, cell, liquid_period_s)
+        self.config = config  # duck-types BinghamRaftConfig (stick band, phi, diameter)
+
+    @property
+    def fit(self) -> FitResult:
+        """The fitted law: tau_0, eta_s, their SEs, rate range and residuals."""
+        return self.config.fit
+
+    def describe(self) -> str:
+        return self.config.describe()
+
