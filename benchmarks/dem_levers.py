@@ -45,6 +45,8 @@ def scene_copy(folder: Path, base: str, raft: dict) -> Path:
     from granular_raft.instrument.scenes.load import load_scene
 
     data = yaml.safe_load(load_scene(base).yaml_text)
+    # a value equal to the scene's own is no override: the run is shared with other sweeps
+    raft = {k: v for k, v in raft.items() if float(data["raft"].get(k, "nan")) != v}
     data["raft"].update(raft)
     tag = "-".join(f"{k}={v:g}" for k, v in sorted(raft.items())) or "as-built"
     data["name"] = f"{base}-{tag}"

@@ -127,7 +127,8 @@ def _sector_range(sectors: Mapping[str, DemConfig]) -> tuple[float, float]:
         c = sectors[gap]
         ratio = c.sector_angle_rad / sectors["outer"].sector_angle_rad
         smallest = min_sector_angle_rad(c.r_in_m, c.particle_diameter_m, c.size_spread,
-                                        c.cohesion_range_frac, c.neighbour_skin_frac,
+                                        max(c.cohesion_range_frac, c.reach_frac),
+                                        c.neighbour_skin_frac,
                                         c.wall_rows)
         low, high = max(low, smallest / ratio), min(high, 2 * math.pi / ratio)
     return low, high

@@ -105,7 +105,8 @@ def sector_config(cfg: DemConfig, angle_rad: float | None) -> DemConfig:
     if angle_rad is None:
         return cfg
     smallest = min_sector_angle_rad(cfg.r_in_m, cfg.particle_diameter_m, cfg.size_spread,
-                                    cfg.cohesion_range_frac, cfg.neighbour_skin_frac,
+                                    max(cfg.cohesion_range_frac, cfg.reach_frac),
+                                    cfg.neighbour_skin_frac,
                                     cfg.wall_rows)
     if not (smallest <= angle_rad <= 2 * math.pi):
         raise ValueError(f"sector angle {angle_rad:g} rad is outside {smallest:.4g} to 2 pi "

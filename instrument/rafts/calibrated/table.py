@@ -6,7 +6,11 @@ errors. It depends only on the sectors' physics, so it is stored under a key tha
 two sectors' DEM settings (the sector angle, a lever measured on its own, and the settings
 that change speed but not results are left out) and PHYSICS_VERSION, which is raised when the
 DEM engine's physics changes (a change of code alone keeps the key: the engine's results are
-checked by its tests, and the table states the commands that made it).
+checked by its tests, and the table states the commands that made it). A mechanism added to
+the engine later, opt-in through a switch field, is keyed only when switched on: while its
+switch holds its off value (NEUTRAL), the switch and the fields that only matter when it is
+on are dropped from the key, so that tables made before the mechanism existed, and scenes
+that leave it off, keep their keys.
 
 Where tables live: ``$GRANULAR_RAFT_CACHE/calibration/<key>.json`` (default
 ``~/.cache/granular-raft/calibration``) for tables made here, and the project's shipped
@@ -37,6 +41,11 @@ PHYSICS_VERSION = 1
 NOT_PHYSICS = ("source", "sector_angle_rad", "neighbour_skin_frac", "max_overlap_stop_frac")
 """DemConfig fields left out of the key: labels, the sector angle (a lever with its own
 measurement) and settings that change the speed or the failure threshold, not the results."""
+NEUTRAL: Mapping[str, tuple[float, tuple[str, ...]]] = {
+    "lubrication_factor": (0.0, ("lubrication_range_frac", "lubrication_min_gap_frac")),
+}
+"""Switch field -> (its off value, the fields that only matter when it is on). A sector whose
+switch is off has the switch and those fields dropped from its key."""
 GAPS = ("inner", "outer")
 SHIPPED = Path(__file__).resolve().parent / "tables"
 
@@ -49,11 +58,21 @@ def physics_key(sectors: Mapping[str, DemConfig]) -> str:
     """Hash of the physics both gaps' sectors depend on (32 hex digits)."""
     if set(sectors) != set(GAPS):
         raise ValueError(f"a calibration covers both gaps {GAPS}; got {sorted(sectors)}")
-    physics = {gap: {k: v for k, v in dataclasses.asdict(sectors[gap]).items()
-                     if k not in NOT_PHYSICS} for gap in GAPS}
+    physics = {gap: keyed_fields(sectors[gap]) for gap in GAPS}
     text = json.dumps({"format": FORMAT, "physics_version": PHYSICS_VERSION,
                        "sectors": physics}, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def keyed_fields(cfg: DemConfig) -> dict[str, Any]:
+    """The fields of one sector that enter the key: all but NOT_PHYSICS, and without the
+    switch and dependent fields of each NEUTRAL mechanism that is off."""
+    fields = {k: v for k, v in dataclasses.asdict(cfg).items() if k not in NOT_PHYSICS}
+    for switch, (off, dependent) in NEUTRAL.items():
+        if fields[switch] == off:
+            for name in (switch, *dependent):
+                del fields[name]
+    return fields
 
 
 def cache_dir() -> Path:

@@ -66,8 +66,9 @@ def couette_flow(cfg: DemConfig, omega: float):
 
 def run_bench(particles: int, phi: float, steps: int, threads: int, cohesion: bool,
               rolling: bool = False, seed: int | None = None,
-              settle_steps: int = SETTLE_STEPS) -> dict:
-    """Pack, compile, settle, then time ``steps`` steps; returns the figures as a dict."""
+              settle_steps: int = SETTLE_STEPS, lubrication: float = 0.0) -> dict:
+    """Pack, compile, settle, then time ``steps`` steps; returns the figures as a dict.
+    ``lubrication``: the scene's lubrication_factor (0: off, the scene as it is)."""
     numba.set_num_threads(threads)
     base, scene_seed, _ = load_dem_scene(BENCH_SCENE)
     cfg = sized_config(base, particles, phi)
@@ -75,6 +76,8 @@ def run_bench(particles: int, phi: float, steps: int, threads: int, cohesion: bo
         cfg = replace(cfg, cohesion_force_factor=0.05, cohesion_range_frac=0.05)
     if rolling:
         cfg = replace(cfg, rolling_friction=0.1)
+    if lubrication > 0:
+        cfg = replace(cfg, lubrication_factor=float(lubrication))
     t0 = time.perf_counter()
     raft = DemRaft.from_config(cfg, scene_seed if seed is None else seed)
     pack_s = time.perf_counter() - t0
@@ -108,6 +111,7 @@ def run_bench(particles: int, phi: float, steps: int, threads: int, cohesion: bo
         "threads": threads,
         "cohesion": cohesion,
         "rolling_resistance": rolling,
+        "lubrication_factor": cfg.lubrication_factor,
         "wall_s": wall,
         "cpu_s": cpu,
         "us_per_step": wall / steps * 1e6,

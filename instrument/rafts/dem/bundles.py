@@ -36,6 +36,9 @@ class Params(NamedTuple):
     has_ext: bool  # Particles.ext is loaded (else it is not read)
     wall_r: np.ndarray  # (n_moving,) radius of each moving glued disk (m)
     wall_th0: np.ndarray  # (n_moving,) its angle at wall angle 0 (rad)
+    # lubrication constants (lubrication.lubrication_args) or None when it is off: a
+    # type, not a value, so that the loops are compiled without it then
+    lub: tuple[float, float, float] | None
 
 
 class Flow(NamedTuple):

@@ -110,6 +110,8 @@ def sim_dem(scene: str, time_s: float, wall_speed: float, out: str, snapshots: i
               help="threads stepping the raft, 1 to numba's limit (this machine's cores)")
 @click.option("--cohesion", is_flag=True, help="switch the capillary attraction on")
 @click.option("--rolling", is_flag=True, help="switch rolling resistance on (mu_r = 0.1)")
+@click.option("--lubrication", type=click.FloatRange(0.0, 2.0), default=0.0, show_default=True,
+              help="lubrication_factor of the scene (0: off; 0.5: half-immersed spheres)")
 @click.option("--settle-steps", type=int, default=2000, show_default=True,
               help="steps run after packing before timing (the sheared raft builds contacts "
                    "over ~10 ms: 75,000 steps give the steady cost)")
@@ -117,7 +119,8 @@ def sim_dem(scene: str, time_s: float, wall_speed: float, out: str, snapshots: i
               help="comma-separated particle counts: print the rate for each (cost vs N)")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object")
 def bench_dem(particles: int, phi: float, steps: int, threads: int, cohesion: bool,
-              rolling: bool, settle_steps: int, curve: str | None, as_json: bool) -> None:
+              rolling: bool, lubrication: float, settle_steps: int, curve: str | None,
+              as_json: bool) -> None:
     """Benchmark the DEM engine on the benchmark scene (prints figures, asserts nothing)."""
     from granular_raft.instrument.rafts.dem.bench import run_bench
     from granular_raft.instrument.rafts.dem.packing import PackingError
@@ -126,12 +129,12 @@ def bench_dem(particles: int, phi: float, steps: int, threads: int, cohesion: bo
 
     try:
         result = run_bench(particles, phi, steps, threads, cohesion, rolling,
-                           settle_steps=settle_steps)
+                           settle_steps=settle_steps, lubrication=lubrication)
         if curve:
             points = []
             for n in (int(v) for v in curve.split(",") if v.strip()):
                 r = run_bench(n, phi, steps, threads, cohesion, rolling,
-                              settle_steps=settle_steps)
+                              settle_steps=settle_steps, lubrication=lubrication)
                 points.append({k: r[k] for k in ("particles", "particle_steps_per_s",
                                                   "us_per_step", "max_overlap_frac",
                                                   "peak_rss_mb", "gap_m", "sector_angle_rad",

@@ -87,6 +87,19 @@ DEM_RAFT_FIELDS: tuple[Field, ...] = (
     Field("rotational_drag_factor", "float", default=0.5, minimum=0.0, maximum=2.0,
           note="rotational drag about the vertical = factor * pi eta d^3 (full sphere "
                "8 pi eta a^3); 0.5 by the same symmetry"),
+    Field("lubrication_factor", "float", default=0.0, minimum=0.0, maximum=2.0,
+          note="normal squeeze lubrication between neighbours = factor * 6 pi eta a_r^2 / h "
+               "(Kim & Karrila 1991, two spheres; a_r = a_i a_j / (a_i + a_j)); 0 = off; "
+               "1 = fully immersed spheres; 0.5 for spheres half immersed at a clean flat "
+               "interface is an assumption (mirror symmetry, as drag_factor)"),
+    Field("lubrication_range_frac", "float", default=0.05, minimum=0.0, maximum=0.5,
+          exclusive_minimum=True,
+          note="surface gap (fraction of a_i + a_j) below which lubrication acts; "
+               "assumption: as cohesion_range_frac, where the 1/h term dominates"),
+    Field("lubrication_min_gap_frac", "float", default=1e-3, minimum=1e-5, maximum=0.1,
+          note="smallest gap (fraction of a_i + a_j) in the lubrication force, also used in "
+               "overlap; assumption: 0.14 um at d = 140 um, the low end of the 0.1-1 um "
+               "roughness of polystyrene beads"),
     Field("dt_safety_factor", "float", default=50.0, minimum=1.0,
           note="dt = shortest contact time / factor; REFERENCE.md: ~50"),
     Field("dt_s", "float", optional=True, minimum=0.0, exclusive_minimum=True,
@@ -140,6 +153,9 @@ class DemConfig:
     wall_backstop: bool
     neighbour_skin_frac: float
     max_overlap_stop_frac: float
+    lubrication_factor: float = 0.0
+    lubrication_range_frac: float = 0.05
+    lubrication_min_gap_frac: float = 1e-3
     source: str = "<unknown>"
 
     @property
@@ -150,6 +166,13 @@ class DemConfig:
     @property
     def gap_width_m(self) -> float:
         return self.r_out_m - self.r_in_m
+
+    @property
+    def reach_frac(self) -> float:
+        """Widest surface gap (fraction of a_i + a_j) at which a pair feels a force: the
+        capillary range when cohesion is on, the lubrication range when lubrication is on."""
+        coh = self.cohesion_range_frac if self.cohesion_force_factor > 0 else 0.0
+        return max(coh, self.lubrication_range_frac) if self.lubrication_factor > 0 else coh
 
 
 def _number(section: Mapping[str, Any], key: str, source: str, path: str,
@@ -235,7 +258,14 @@ def dem_config_from_section(
     # the periodic cell grid needs >= 3 columns of width >= the interaction cutoff
     from granular_raft.instrument.rafts.dem.geometry import min_sector_angle_rad
 
-    smallest = min_sector_angle_rad(r_in, d, r["size_spread"], r["cohesion_range_frac"],
+    if r["lubrication_factor"] > 0:
+        check_relation(r["lubrication_min_gap_frac"] < r["lubrication_range_frac"], source,
+                       "raft.lubrication_min_gap_frac", r["lubrication_min_gap_frac"],
+                       "the smallest lubrication gap must be below lubrication_range_frac "
+                       f"({r['lubrication_range_frac']:g})")
+    lub_range = r["lubrication_range_frac"] if r["lubrication_factor"] > 0 else 0.0
+    smallest = min_sector_angle_rad(r_in, d, r["size_spread"],
+                                    max(r["cohesion_range_frac"], lub_range),
                                     r["neighbour_skin_frac"], r["wall_rows"])
     angle_key = "raft.inner_sector_angle_rad" if gap == "inner" and raft.get("gap") == "both" \
         else "raft.sector_angle_rad"
@@ -261,5 +291,8 @@ def dem_config_from_section(
         rotational_drag_factor=r["rotational_drag_factor"],
         dt_safety_factor=r["dt_safety_factor"], dt_s=r["dt_s"], wall_rows=r["wall_rows"],
         wall_backstop=r["wall_backstop"], neighbour_skin_frac=r["neighbour_skin_frac"],
-        max_overlap_stop_frac=r["max_overlap_stop_frac"], source=source,
+        max_overlap_stop_frac=r["max_overlap_stop_frac"],
+        lubrication_factor=r["lubrication_factor"],
+        lubrication_range_frac=r["lubrication_range_frac"],
+        lubrication_min_gap_frac=r["lubrication_min_gap_frac"], source=source,
     )

@@ -21,6 +21,12 @@ The returned force acts on i (the force on j is its opposite), torques are about
 - Capillary attraction: F_c = c sigma d_ij (d_ij = R_i + R_j) in contact, falling linearly to
   zero at a gap lambda d_ij (see docs/dem.md for the form and its source); the attraction is
   also counted as load in the Coulomb and rolling caps.
+- Lubrication (opt-in, off when its coefficient is 0): the squeeze-film force of two spheres
+  at a surface gap h = r - d_ij below h_cut = lambda_l d_ij, F = -xi(h) v_n n on i with
+  v_n = (v_i - v_j).n, xi = f 6 pi eta a_r^2 / max(h, h_min), a_r = R_i R_j / d_ij and
+  h_min = epsilon d_ij (Kim & Karrila 1991, leading term of the normal resistance; lubrication.py,
+  docs/dem-lubrication.md). In overlap xi(h_min) acts in addition to the dashpot; it is a
+  hydrodynamic force, not a solid load, so it is not counted in the Coulomb and rolling caps.
 """
 
 from __future__ import annotations
@@ -41,6 +47,12 @@ from granular_raft.instrument.rafts.dem.layout import (
     MU_R,
     ZETA_N,
 )
+from granular_raft.instrument.rafts.dem.lubrication import (
+    contact_xi,
+    gap_force,
+    lubrication_on,
+    lubrication_range,
+)
 
 
 def damping_ratio(restitution: float) -> float:
@@ -59,18 +71,30 @@ def contact_coeffs(prm):
             prm[COH_RANGE], 2.0 * prm[ZETA_N], 1.0 / (prm[K_T_RATIO] * prm[K_N]))
 
 
+@njit(cache=True, inline="always")
+def reach_factor(c, lub):
+    """1 + the widest gap (fraction of R_i + R_j) at which a pair feels a force: the
+    capillary range when cohesion is on, the lubrication range when lubrication is on."""
+    grow = 1.0 + (c[9] if c[8] > 0.0 else 0.0)
+    if lubrication_on(lub):
+        grow = max(grow, 1.0 + lubrication_range(lub))
+    return grow
+
+
 @njit(cache=True, error_model="numpy", inline="always")
-def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, inv_m_sum, ht, hr, dt, c):
+def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, inv_m_sum, ht, hr, dt, c, lub=None):
     """Force on i and torques of one pair; returns (fx, fy, ti, tj, ht, hr, overlap, touch).
 
     dx, dy: centre of j minus centre of i (m); vrx, vry: v_i - v_j (m/s); wi, wj: spins
     (rad/s); inv_m_sum: 1/m_i + 1/m_j (1/kg, 1/m_eff); ht, hr: spring history;
-    c: tuple from contact_coeffs. ``overlap`` is delta (m, 0 when apart).
+    c: tuple from contact_coeffs; lub: lubrication.lubrication_args (None, the default: off,
+    compiled out).
+    ``overlap`` is delta (m, 0 when apart).
     """
     kn, ktr, gcoef, gtr, mu, mur, hertz, href, cohf, cohr, two_zeta, inv_kt = c
     rsum = ri + rj
     reach = rsum * (1.0 + cohr) if cohf > 0.0 else rsum
-    if r2 >= reach * reach:
+    if r2 >= reach * reach and not lubrication_on(lub):
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
     r = math.sqrt(r2)
     inv_r = 1.0 / r
@@ -79,6 +103,11 @@ def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, inv_m_sum, ht, hr, dt, c)
     delta = rsum - r
     fcoh = cohf * rsum
     if delta <= 0.0:
+        if lubrication_on(lub):
+            # apart, within the lubrication or capillary range (each force cut at its own
+            # range, zero beyond both): no spring history
+            fa = gap_force(lub, delta, rsum, ri, rj, vrx * nx + vry * ny, cohf, cohr)
+            return fa * nx, fa * ny, 0.0, 0.0, 0.0, 0.0, 0.0, False
         # within the capillary range but apart: attraction only, no spring history
         fa = fcoh + delta * (cohf / cohr)  # = F_c (1 - gap / (lambda d_ij)), no division
         return fa * nx, fa * ny, 0.0, 0.0, 0.0, 0.0, 0.0, False
@@ -118,6 +147,8 @@ def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, inv_m_sum, ht, hr, dt, c)
             mr = mmax if mr > 0.0 else -mmax
             xr = -mr / kr
     fnet = fn - fcoh
+    if lubrication_on(lub):
+        fnet += contact_xi(lub, ri, rj, rsum) * vn
     fx = -fnet * nx - ft * ny
     fy = -fnet * ny + ft * nx
     return fx, fy, li * ft + mr, lj * ft - mr, xt, xr, delta, True
@@ -125,7 +156,8 @@ def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, inv_m_sum, ht, hr, dt, c)
 
 @njit(cache=True, error_model="numpy")
 def pair_energy(r2, ri, rj, ht, c):
-    """Stored energy of one pair (J): normal spring, tangential spring, capillary well."""
+    """Stored energy of one pair (J): normal spring, tangential spring, capillary well
+    (lubrication stores none: it only dissipates)."""
     kn, ktr, gcoef, gtr, mu, mur, hertz, href, cohf, cohr, two_zeta, inv_kt = c
     rsum = ri + rj
     r = math.sqrt(r2)

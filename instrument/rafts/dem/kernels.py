@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from granular_raft.instrument.rafts.dem.contact import contact_coeffs, pair_contact
+from granular_raft.instrument.rafts.dem.contact import contact_coeffs, pair_contact, reach_factor
 from granular_raft.instrument.rafts.dem.layout import (
     BACKSTOP,
     DRAG_C,
@@ -57,7 +57,7 @@ SHARES_SLOTS, SHARES_DIRECT, SHARES_BY_PAIR = 0, 1, 2  # where pair_forces puts 
 # (benchmarks/results/2026-12-16-kernel-bundles.json, benchmarks/dem_bundle_refcounts.py).
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via, share_mode,
-                      ovl, dt, prm, cos_s, sin_s):
+                      ovl, dt, prm, cos_s, sin_s, lub):
     """Forces of the pairs owned by disks i0 <= i < i1: owner sums into FO, partner shares
     added to SH or stored in FJ; spring history H.
 
@@ -76,10 +76,11 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
     stores of most listed pairs. The pair's sqrt(effective mass) is computed on the fly.
 
     ``ovl[i]`` keeps the largest overlap fraction seen by owner i since it was last reset.
+    ``lub``: Params.lub, None (lubrication off: compiled out) or its constants.
     Returns the number of pairs in contact.
     """
     c = contact_coeffs(prm)
-    grow = 1.0 + (c[9] if c[8] > 0.0 else 0.0)
+    grow = reach_factor(c, lub)
     rolling = c[5] > 0.0
     ncontact = 0
     # the owner's rows through views that start at i0: numba adds a negative-index
@@ -120,7 +121,7 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
             direct = share_mode == SHARES_DIRECT or (share_mode == SHARES_BY_PAIR and
                                                       via[k] == 0)
             if r2 >= reach * reach:
-                # fast path: apart and out of capillary range
+                # fast path: apart and out of the capillary and lubrication ranges
                 if act[k]:
                     if not direct:
                         q = rk[k]
@@ -140,7 +141,7 @@ def pair_forces_range(i0, i1, P, start, nbr, shift, act, H, FO, rk, FJ, SH, via,
             fx, fy, ti, tj, ht, hr, ov, touch = pair_contact(
                 dx, dy, r2, ri, rj, vxi - vxj, vyi - vyj, wi, P[j, W],
                 Pi[i, INV_M] + P[j, INV_M], H[0, k],
-                H[1, k] if rolling else 0.0, dt, c)
+                H[1, k] if rolling else 0.0, dt, c, lub)
             sfx += fx
             sfy += fy
             stq += ti

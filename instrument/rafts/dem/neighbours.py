@@ -3,7 +3,8 @@
 A build (1) puts every disk that crossed the seam back into [0, Theta), rotating its
 position, velocity and acceleration, and places the moving wall exactly at its accumulated
 angle; (2) bins all particles into (r, theta) cells by a stable counting sort; (3) lists for
-each mobile disk i the partners j > i within (R_i + R_j)(1 + lambda) + skin, scanning the
+each mobile disk i the partners j > i within (R_i + R_j)(1 + lambda) + skin (lambda the
+widest range of the forces switched on: capillary, lubrication), scanning the
 nine surrounding cells in a fixed order; a partner in a cell across the seam is recorded with
 shift +-1, meaning its image rotated by +-Theta; (4) carries the spring history of pairs that
 survive over to the new list; (5) builds the reverse list (pairs by partner) used to gather
@@ -17,9 +18,8 @@ import math
 import numpy as np
 from numba import njit
 
+from granular_raft.instrument.rafts.dem.contact import contact_coeffs, reach_factor
 from granular_raft.instrument.rafts.dem.layout import (
-    COH_F,
-    COH_RANGE,
     ERR_CAPACITY,
     ERR_NONFINITE,
     GRID_DR,
@@ -165,7 +165,7 @@ def find_pairs_range(P, i0, i1, params, lists):
     tmp_n = lists.tmp_n
     nr = int(prm[GRID_NR])
     nt = int(prm[GRID_NT])
-    grow = 1.0 + (prm[COH_RANGE] if prm[COH_F] > 0.0 else 0.0)
+    grow = reach_factor(contact_coeffs(prm), params.lub)
     skin = prm[SKIN]
     cap = tmp_j.shape[1]
     over = 0

@@ -136,7 +136,7 @@ def relax(parts, params, lists, scratch, pw, tol, max_iter):
         # shares go to their slots of FJ (the SH and via arguments are then not read)
         pair_forces_range(0, n_mobile, P, lists.start, lists.nbr, lists.shift, lists.act,
                           lists.H, FO, lists.rk, FJ, FO, lists.act, SHARES_SLOTS, ovl, 0.0,
-                          prm, params.cos_s, params.sin_s)
+                          prm, params.cos_s, params.sin_s, params.lub)
         omax = 0.0
         for i in range(n_mobile):
             omax = max(omax, ovl[i])
@@ -200,7 +200,7 @@ def pack(cfg: DemConfig, walls: WallSet, rng: np.random.Generator
     soft = dataclasses.replace(cfg, stiffness_n_m=1.0, restitution=1.0, friction=0.0,
                                rolling_friction=0.0, cohesion_force_factor=0.0,
                                drag_factor=0.0, rotational_drag_factor=0.0, dt_s=None,
-                               wall_backstop=True)
+                               wall_backstop=True, lubrication_factor=0.0)
     s0 = math.sqrt(START_FRACTION / phi) if phi > START_FRACTION else 1.0
     system = RaftSystem(soft, xy, radii * s0, walls)
     params = system.params()

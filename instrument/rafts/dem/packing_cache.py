@@ -24,6 +24,7 @@ from granular_raft.instrument.rafts.dem.walls import WallSet
 
 FORMAT = 1
 _CODE = ("packing.py", "walls.py", "sizes.py", "geometry.py", "kernels.py", "contact.py",
+         "lubrication.py",
          "neighbours.py", "layout.py", "config.py")
 """The modules whose code decides the packing: a change to any makes a new key."""
 

@@ -214,7 +214,8 @@ def run_steps(nsteps, dt, omega, sample_every, resume, t0, parts, params, flow, 
         record = final or (step + 1) % sample_every == 0
         mode = MODE_FINAL if final else MODE_STEP
         ncontact = pair_forces_range(0, n_mobile, P, start, nbr, shift, act, H, FO, rk, FJ,
-                                     SH, act, SHARES_DIRECT, ovl, dt, prm, cos_s, sin_s)
+                                     SH, act, SHARES_DIRECT, ovl, dt, prm, cos_s, sin_s,
+                                     params.lub)
         moved = integrate_runs(runs, 0, nruns, P, A, ref, ext, has_ext, n_mobile, n_moving,
                                FO, rstart, FJ, SH, False, prm, uc, dt, mode, record, ke, tw,
                                omega, cw, sw, skin_half2)
@@ -247,7 +248,7 @@ def prime(parts, params, flow, lists, scratch, omega):
     SH = scratch.SH
     pair_forces_range(0, n_mobile, P, lists.start, lists.nbr, lists.shift, lists.act,
                       lists.H, FO, lists.rk, FJ, SH, lists.act, SHARES_DIRECT, scratch.ovl,
-                      0.0, params.prm, params.cos_s, params.sin_s)
+                      0.0, params.prm, params.cos_s, params.sin_s, params.lub)
     integrate_runs(scratch.runs, 0, nruns, P, parts.A, parts.ref, parts.ext, params.has_ext,
                    n_mobile, params.n_moving, FO, lists.rstart, FJ, SH, False, params.prm,
                    flow.uc, 0.0, MODE_ACCEL, True, scratch.ke, parts.tw, omega, 1.0, 0.0,

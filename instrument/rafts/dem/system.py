@@ -25,6 +25,7 @@ from granular_raft.instrument.rafts.dem.geometry import (
     seam_cos_sin,
     wall_depth_m,
 )
+from granular_raft.instrument.rafts.dem.lubrication import lubrication_args
 from granular_raft.instrument.rafts.dem.sizes import (
     max_diameter_factor,
     sphere_inertia_kg_m2,
@@ -49,9 +50,9 @@ class RaftSystem:
         self.d_max = d * max_diameter_factor(cfg.size_spread)
         depth = wall_depth_m(d, cfg.size_spread, cfg.wall_rows)
         skin = cfg.neighbour_skin_frac * d
-        coh = cfg.cohesion_range_frac if cfg.cohesion_force_factor > 0 else 0.0
+        # the list and the grid cover the widest force switched on (capillary, lubrication)
         self.grid: CellGrid = make_grid(cfg.r_in_m - depth, cfg.r_out_m + depth, self.sector,
-                                        cutoff_m(self.d_max, coh, skin))
+                                        cutoff_m(self.d_max, cfg.reach_frac, skin))
         self.buf = Buffers(n_mob, n_mov, n_tot, self.grid)
         P = self.buf.P
         P[:n_mob, L.X] = xy[:, 0]
@@ -78,6 +79,7 @@ class RaftSystem:
         self.drag_rate_per_s = max(
             self.drag_c * r_min / self.m_min_kg,
             self.drag_rot_c * r_min**3 * 10.0 / (self.m_min_kg * 4.0 * r_min**2))
+        self.lubrication_xi_max_kg_s = lubrication_xi_bound(cfg, r_min)
         self.prm = parameter_vector(cfg, self.grid, skin, self.drag_c, self.drag_rot_c)
 
     @property
@@ -88,7 +90,22 @@ class RaftSystem:
         """The constants bundle of a run; ``has_ext``: the external loads are read."""
         b = self.buf
         return Params(self.prm, b.n_mobile, b.n_moving, self.cos_s, self.sin_s,
-                      bool(has_ext), self.wall_r, self.wall_th0)
+                      bool(has_ext), self.wall_r, self.wall_th0, lubrication_args(self.prm))
+
+
+def lubrication_coefficient(cfg: DemConfig) -> float:
+    """f 6 pi eta (Pa s): the lubrication resistance is this times a_r^2 / h."""
+    return cfg.lubrication_factor * 6.0 * math.pi * cfg.viscosity_pa_s
+
+
+def lubrication_xi_bound(cfg: DemConfig, r_min_m: float) -> float:
+    """Bound (kg/s) on xi(h_min) of any pair of the lightest disk, radius r_min, for the dt
+    limit: xi = c a_i^2 a_j^2 / (eps (a_i + a_j)^3) is largest at a_j = 2 a_i, where it is
+    c (4 / 27) a_i / eps (c = f 6 pi eta, eps = lubrication_min_gap_frac); 0 when off. Over
+    the partner's mass too, xi / m_j <= this / m_min, as a / m falls with a."""
+    if cfg.lubrication_factor <= 0:
+        return 0.0
+    return lubrication_coefficient(cfg) * 4.0 / 27.0 * r_min_m / cfg.lubrication_min_gap_frac
 
 
 def parameter_vector(cfg: DemConfig, grid: CellGrid, skin_m: float, drag_c: float,
@@ -125,4 +142,7 @@ def parameter_vector(cfg: DemConfig, grid: CellGrid, skin_m: float, drag_c: floa
     p[L.R_ESC_IN] = cfg.r_in_m
     p[L.R_ESC_OUT] = cfg.r_out_m
     p[L.SIGMA] = cfg.sigma_n_m
+    p[L.LUB_C] = lubrication_coefficient(cfg)
+    p[L.LUB_RANGE] = cfg.lubrication_range_frac
+    p[L.LUB_MIN] = cfg.lubrication_min_gap_frac
     return p

@@ -119,6 +119,7 @@ def team_segment(tid, nteam, team, epoch0, step0, nsteps, dt, omega, sample_ever
     wst = parts.wst
     tw = parts.tw
     prm = params.prm
+    lub = params.lub
     cos_s = params.cos_s
     sin_s = params.sin_s
     has_ext = params.has_ext
@@ -169,11 +170,12 @@ def team_segment(tid, nteam, team, epoch0, step0, nsteps, dt, omega, sample_ever
         mode = MODE_FINAL if final else MODE_STEP
         tick = cycle_counter()
         nc = pair_forces_range(own[tid, 0], own[tid, 1], P, start, nbr, shift, act, H, FO,
-                               rk, FJ, SH, via, SHARES_BY_PAIR, ovl, dt, prm, cos_s, sin_s)
+                               rk, FJ, SH, via, SHARES_BY_PAIR, ovl, dt, prm, cos_s, sin_s,
+                               lub)
         if own[tid, 3] > own[tid, 2]:
             nc += pair_forces_range(own[tid, 2], own[tid, 3], P, start, nbr, shift, act, H,
                                     FO, rk, FJ, SH, via, SHARES_BY_PAIR, ovl, dt, prm, cos_s,
-                                    sin_s)
+                                    sin_s, lub)
         red[tid, R_CONTACTS] = nc
         signal(flags, CH_PAIRS, tid, nteam, epoch)
         mv = integrate_runs(runs, r0, r_mid, P, A, ref, ext, has_ext, n_mobile, n_moving, FO,
