@@ -91,7 +91,8 @@ def steady_csr(scene: Path | str, speed: float, strain: float, settle_strain: fl
     n = max(blocks, round(strain * per_strain / period))
     for _ in range(n):
         rows.append(emu.process(period)["rheometer"])
-        raft.append(sum(emu.raft.sector_torques_n_m.values()) if emu.raft else 0.0)
+        sectors = getattr(emu.raft, "sector_torques_n_m", None)  # DEM rafts only
+        raft.append(sum(sectors.values()) if sectors else 0.0)
     trace = np.concatenate(rows)
     torque, torque_se = block_mean(trace[:, 1], blocks)
     torque_blocks = block_means(trace[:, 1], blocks)
@@ -100,7 +101,7 @@ def steady_csr(scene: Path | str, speed: float, strain: float, settle_strain: fl
             "raft_torque_n_m": raft_mean, "raft_torque_se_n_m": raft_se,
             "measured_speed_rad_s": float(trace[:, 2].mean()), "sim_s": emu.sim_time_s,
             "wall_s": time.perf_counter() - started, "strain": strain,
-            "coupling_period_s": period, "disks": emu.raft.particle_count if emu.raft else 0,
+            "coupling_period_s": period, "disks": getattr(emu.raft, "particle_count", 0),
             "torque_block_means_n_m": torque_blocks.tolist()}
 
 

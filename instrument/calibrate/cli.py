@@ -216,7 +216,7 @@ def _measure(plan, rates, seeds: int, workers: int, scheduler: str | None, force
                                     f"{res.attrs['cpu_s_per_strain']:.0f} cpu_s/strain")
 
             run_jobs(client, jobs, done, lambda job, err: failed.append((job.name, err)),
-                     bar.update)
+                     lambda strain: bar.update(min(strain, bar.total - bar.n)))
     except SchedulerUnreachable as err:
         raise click.ClickException(f"--scheduler: {err}") from None
     return stores, failed

@@ -164,7 +164,7 @@ def _run(cfg, spec, todo, workers, store) -> list:
                                 f"{res.attrs['cpu_s_per_strain']:.0f} cpu_s/strain")
 
         run_tasks(cfg, spec, todo, workers, done, lambda t, e: failed.append((t, e)),
-                  bar.update)
+                  lambda strain: bar.update(min(strain, bar.total - bar.n)))
     return failed
 
 
