@@ -52,8 +52,10 @@ TINY = ["--rates", "3e-2", "--seeds", "1", "--strain", "0.1", "--settle-strain",
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    """This machine's cache (tables, working files, packings) in a fresh folder."""
+    """This machine's cache (tables, working files, packings) in a fresh folder, and no
+    shipped tables (the project ships one for SCENE's physics)."""
     monkeypatch.setenv("GRANULAR_RAFT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(table_module, "SHIPPED", tmp_path / "shipped")
     return cache_dir()
 
 
