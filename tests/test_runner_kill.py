@@ -17,6 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from child_signals import default_sigint  # tests/child_signals.py
 
 from granular_raft.protocols.storage.store import read_results
 
@@ -39,15 +40,6 @@ OVERRIDES = (
 SLOW = [arg for item in OVERRIDES for arg in ("--set", item)]
 
 
-def _default_sigint() -> None:
-    """In the child before exec: SIGINT back to its default, as in an interactive shell.
-
-    A test run started as a background job of a script inherits SIGINT ignored, and Python
-    then installs no KeyboardInterrupt handler, so the Ctrl-C below would go unnoticed.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def start_run(args: list[str]) -> subprocess.Popen[bytes]:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
@@ -56,7 +48,7 @@ def start_run(args: list[str]) -> subprocess.Popen[bytes]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         env=env,
-        preexec_fn=_default_sigint,  # noqa: PLW1509 - only signal.signal runs in the child
+        preexec_fn=default_sigint,  # noqa: PLW1509 - only signal.signal runs in the child
     )
 
 

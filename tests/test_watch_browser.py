@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from child_signals import default_sigint  # tests/child_signals.py
 from click.testing import CliRunner
 
 from granular_raft.drivers import Rheometer
@@ -178,7 +179,8 @@ def test_rheo_watch_prints_its_page_and_ctrl_c_is_130(emulator: EmbeddedEmulator
     process = subprocess.Popen(
         [sys.executable, "-c", "from granular_raft.protocols.cli.main import main; main()",
          "watch", emulator.control, "--stream", emulator.stream, "--port", "0"],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=default_sigint)  # noqa: PLW1509 - only signal.signal runs in the child
     try:
         assert process.stdout is not None
         lines = [process.stdout.readline() for _ in range(2)]
