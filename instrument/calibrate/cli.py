@@ -16,6 +16,8 @@ from pathlib import Path
 
 import click
 
+from granular_raft.instrument.flowcurve.options import task_length_options
+
 EXIT_INTERRUPTED = 130
 DEFAULT_RATES = "3e-3,1e-2,3e-2"
 
@@ -41,12 +43,7 @@ def _command_line(scene: str, rates, seeds: int, strain: float, settle: float, b
                    "t_c = d sqrt(rho d / sigma))")
 @click.option("--seeds", type=int, default=2, show_default=True,
               help="seeds per gap and rate: the gap's sector seed, +1, ...")
-@click.option("--strain", type=float, default=3.0, show_default=True,
-              help="measured strain gamma_m t per task, after the settle strain")
-@click.option("--settle-strain", type=float, default=1.0, show_default=True,
-              help="strain run first from rest and discarded")
-@click.option("--blocks", type=int, default=4, show_default=True,
-              help="blocks per task for the averages and SEs (at least 3)")
+@task_length_options(strain_default=3.0)
 @click.option("--sector", type=float, default=0.15, show_default=True,
               help="outer sector angle (rad); the inner one is scaled by the same factor "
                    "from the scene's angles")

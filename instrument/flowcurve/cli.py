@@ -14,6 +14,8 @@ import sys
 
 import click
 
+from granular_raft.instrument.flowcurve.options import task_length_options
+
 EXIT_INTERRUPTED = 130
 SUMMARY_METHOD = ("per task: settle strain discarded, measured samples cut into n equal "
                   "blocks; per rate: mean of the pooled block means of all seeds, SE = "
@@ -31,12 +33,7 @@ def _float_list(text: str) -> str:
                    "rate, t_c = d sqrt(rho d / sigma) the scene's capillary time (0.699 ms)")
 @click.option("--seeds", type=int, default=2, show_default=True,
               help="seeds per rate: the scene's sector seed, +1, ... (walls and packing)")
-@click.option("--strain", type=float, default=4.0, show_default=True,
-              help="measured strain gamma_m t per task, after the settle strain")
-@click.option("--settle-strain", type=float, default=1.0, show_default=True,
-              help="strain run first from rest and discarded")
-@click.option("--blocks", type=int, default=4, show_default=True,
-              help="blocks per task for the averages and SEs (at least 3)")
+@task_length_options(strain_default=4.0)
 @click.option("--sector", "sector", type=float, default=None,
               help="sector angle (rad) instead of the scene's (fewer disks, cheaper)")
 @click.option("--gap", type=click.Choice(["outer", "inner"]), default="outer",

@@ -101,15 +101,22 @@ def test_attraction_does_not_turn_repulsive_beyond_its_range() -> None:
     assert force_x(c, R, R, near, 0.0)[0] == force_x(dry, R, R, near, 0.0)[0] > 0.0
 
 
-def approach(factor: float, speed: float, gap0: float, steps: int):
-    """Two equal disks launched head-on at relative speed ``speed`` from gap ``gap0``."""
-    cfg = make_cfg(lubrication_factor=factor, restitution=0.6, **QUIET)
+def head_on_pair(cfg, speed: float, gap0: float) -> DemRaft:
+    """Two equal disks of ``cfg`` at gap ``gap0`` (m), closing at ``speed`` (m/s)."""
     rm = mid_radius(cfg)
     th = 0.5 * cfg.sector_angle_rad
     e_r = np.array([math.cos(th), math.sin(th)])
     xy = np.array([(rm - R - gap0 / 2) * e_r, (rm + R + gap0 / 2) * e_r])
     vel = np.array([0.5 * speed * e_r, -0.5 * speed * e_r])
-    raft = DemRaft.from_disks(cfg, xy, [R, R], velocities=vel)
+    return DemRaft.from_disks(cfg, xy, [R, R], velocities=vel)
+
+
+def approach(factor: float, speed: float, gap0: float, steps: int):
+    """Two equal disks launched head-on at relative speed ``speed`` from gap ``gap0``."""
+    cfg = make_cfg(lubrication_factor=factor, restitution=0.6, **QUIET)
+    th = 0.5 * cfg.sector_angle_rad
+    e_r = np.array([math.cos(th), math.sin(th)])
+    raft = head_on_pair(cfg, speed, gap0)
     gaps, speeds = [], []
     res = None
     for _ in range(steps):
@@ -149,12 +156,7 @@ def test_without_lubrication_the_same_launch_collides() -> None:
 def launch(factor: float, speed: float, gap0: float, steps: int):
     """Samples of one run of two equal disks launched head-on (relative speed, gap in SI)."""
     cfg = make_cfg(lubrication_factor=factor, **QUIET)
-    rm = mid_radius(cfg)
-    th = 0.5 * cfg.sector_angle_rad
-    e_r = np.array([math.cos(th), math.sin(th)])
-    xy = np.array([(rm - R - gap0 / 2) * e_r, (rm + R + gap0 / 2) * e_r])
-    vel = np.array([0.5 * speed * e_r, -0.5 * speed * e_r])
-    raft = DemRaft.from_disks(cfg, xy, [R, R], velocities=vel)
+    raft = head_on_pair(cfg, speed, gap0)
     return raft.run(steps, raft.dt_s, 0.0, sample_every=1).samples
 
 
