@@ -9,6 +9,7 @@ difference in standard errors and in per cent. Asserts nothing. Subcommands::
     python benchmarks/dem_levers.py stiffness --values 1e3,3e3,1e4,3e4 [--save]
     python benchmarks/dem_levers.py rate --values 3e-3,1e-2,3e-2 [--save]
     python benchmarks/dem_levers.py sector --values 0.075,0.15,0.3 [--save]
+    python benchmarks/dem_levers.py drag --values 0,0.0217,0.5 [--save]
 
 Common options: --scene (raft-dem-0.76), --rate (gamma_m t_c, 3e-3: the cheapest rate of the
 paper's range), --sector (0.15 rad, about 1,000 disks), --seeds 2, --strain 3, --settle-strain
@@ -16,6 +17,8 @@ paper's range), --sector (0.15 rad, about 1,000 disks), --seeds 2, --strain 3, -
 already run costs nothing). stiffness: raft.stiffness_number (k_n / sigma; the contact time
 and so the DEM step go as k_n^-1/2). rate: gamma_m t_c itself, at the scene's stiffness (the
 reference is the lowest rate given). sector: the sector's angle (rad; reference: the scene's).
+drag: raft.drag_factor (the disks' translational drag towards the surface flow, in units of
+3 pi eta d; reference: the scene's).
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ from results_io import save_result  # noqa: E402
 from granular_raft.instrument.cache_dirs import cache_dir  # noqa: E402
 
 DEFAULT_WORKDIR = cache_dir("levers")
+RAFT_KEYS = {"stiffness": "stiffness_number", "drag": "drag_factor"}
+"""Levers that are one key of the scene's raft section."""
 FIELDS = ("tau_over_sigma", "tau_over_sigma_se", "slip", "slip_se", "torque_balance",
           "drift_z_max", "cpu_s", "cpu_s_per_strain")
 
@@ -85,7 +90,7 @@ def sweep(lever: str, values: list[float], reference_value: float, scene: str, r
     workdir.mkdir(parents=True, exist_ok=True)
     points = []
     for value in values:
-        raft = {"stiffness_number": value} if lever == "stiffness" else {}
+        raft = {RAFT_KEYS[lever]: value} if lever in RAFT_KEYS else {}
         path = scene_copy(workdir, scene, raft)
         at_rate = value if lever == "rate" else rate
         at_sector = value if lever == "sector" else sector
@@ -143,8 +148,8 @@ def _run(lever: str, reference_value, values: str, scene: str, rate: float, sect
     raft = yaml.safe_load(load_scene(scene).yaml_text)["raft"]
     # float(): PyYAML reads "1.0e4" (no sign in the exponent) as a string
     ref = float({"stiffness": raft.get("stiffness_number", 1e4), "rate": min(numbers),
-                 "sector": raft["sector_angle_rad"]}[lever]) if reference_value is None else \
-        reference_value
+                 "sector": raft["sector_angle_rad"], "drag": raft.get("drag_factor", 0.5)}[lever]
+                ) if reference_value is None else reference_value
     run = {"seeds": seeds, "strain": strain, "settle_strain": settle_strain, "blocks": blocks}
     sweep(lever, numbers, ref, scene, rate, sector, run, workdir, keep)
 
@@ -173,6 +178,13 @@ def rate(**kw) -> None:
 def sector(**kw) -> None:
     """Sector angle in rad (reference: the scene's)."""
     _run("sector", None, **kw)
+
+
+@main.command()
+@common
+def drag(**kw) -> None:
+    """Translational drag factor (drag = factor * 3 pi eta d; reference: the scene's)."""
+    _run("drag", None, **kw)
 
 
 if __name__ == "__main__":

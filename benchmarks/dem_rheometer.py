@@ -35,6 +35,11 @@ import numpy as np
 import yaml
 from results_io import save_result
 
+from granular_raft.instrument.fidelity.csr import (  # the audit's own measurement
+    block_mean,
+    steady_csr,
+)
+
 
 def save(name: str, command: str, figures: dict, note: str = "") -> None:
     click.echo(f"wrote {save_result(name, figures, note, command)}")
@@ -50,59 +55,6 @@ def scene_file(folder: Path, base: str, **raft: float) -> Path:
     path = folder / f"{base}-{abs(hash(tuple(sorted(raft.items()))))}.yaml"
     path.write_text(yaml.safe_dump(data), encoding="utf-8")
     return path
-
-
-def block_means(values: np.ndarray, blocks: int = 5) -> np.ndarray:
-    """Means of ``blocks`` consecutive, nearly equal parts."""
-    return np.array([p.mean() for p in np.array_split(np.asarray(values, float), blocks)])
-
-
-def block_mean(values: np.ndarray, blocks: int = 5) -> tuple[float, float]:
-    """Mean and standard error from ``blocks`` consecutive block means."""
-    means = block_means(values, blocks)
-    return float(means.mean()), float(means.std(ddof=1) / math.sqrt(blocks))
-
-
-ROTOR_SETTLE_S = 0.4
-"""Sim time the speed controller needs to settle from rest (bandwidth 30 rad/s: e^-12)."""
-
-
-def steady_csr(scene: Path | str, speed: float, strain: float, settle_strain: float = 1.0,
-               blocks: int = 5, period_s: float | None = None) -> dict:
-    """CSR at ``speed``: the instrument's torque (trace means) and the raft's torque per
-    exchange, block-averaged over ``strain`` strain units after ``settle_strain`` strain units
-    (and at least ROTOR_SETTLE_S, for the speed controller). ``period_s``: the averaging
-    step, by default the raft's coupling period (a scene without a raft needs it given)."""
-    from granular_raft.instrument.emulator import Emulator
-
-    emu = Emulator(scene)
-    rheo = emu.rheometer
-    rheo.set_mode("CSR")
-    rheo.set_motor(True)
-    rheo.set_speed_setpoint(speed)
-    rheo.set_trace_period(rheo.control_period_s)  # a trace row per control period
-    gap = emu.scene.geometry["outer_gap_m"]
-    radius = emu.scene.geometry["cylinder_radius_m"]
-    per_strain = gap / (radius * speed)  # s of sim time per strain unit (mean shear rate)
-    started = time.perf_counter()
-    emu.process(max(settle_strain * per_strain, ROTOR_SETTLE_S))
-    rows, raft = [], []
-    period = period_s or emu.raft.coupling_period_s
-    n = max(blocks, round(strain * per_strain / period))
-    for _ in range(n):
-        rows.append(emu.process(period)["rheometer"])
-        sectors = getattr(emu.raft, "sector_torques_n_m", None)  # DEM rafts only
-        raft.append(sum(sectors.values()) if sectors else 0.0)
-    trace = np.concatenate(rows)
-    torque, torque_se = block_mean(trace[:, 1], blocks)
-    torque_blocks = block_means(trace[:, 1], blocks)
-    raft_mean, raft_se = block_mean(np.array(raft), blocks)
-    return {"speed_rad_s": speed, "torque_n_m": torque, "torque_se_n_m": torque_se,
-            "raft_torque_n_m": raft_mean, "raft_torque_se_n_m": raft_se,
-            "measured_speed_rad_s": float(trace[:, 2].mean()), "sim_s": emu.sim_time_s,
-            "wall_s": time.perf_counter() - started, "strain": strain,
-            "coupling_period_s": period, "disks": getattr(emu.raft, "particle_count", 0),
-            "torque_block_means_n_m": torque_blocks.tolist()}
 
 
 @click.group()

@@ -17,6 +17,7 @@ message; a missing reply as :class:`~drivers.errors.InstrumentTimeout` after the
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -181,6 +182,10 @@ class Rheometer(InstrumentClient):
 
     scene = Reading("SCENE?", str, "Name of the loaded scene.")
     scene_yaml = Reading("SCENE:YAML?", str, "Full text of the loaded scene (store it with data).")
+    raft_sample = Reading(
+        "SCENE:RAFT?", json.loads,
+        "The loaded raft as the emulator models it (dict: model, laws, static yield torque); "
+        "an emulator extension: a real instrument answers -113.")
     seed = Control(
         "SYST:SEED?",
         "SYST:SEED {}",

@@ -199,6 +199,14 @@ class Emulator:
                 raise
         return outputs
 
+    def raft_sample(self) -> dict[str, Any]:
+        """The loaded raft as its model runs it (``SCENE:RAFT?``): ``model`` ("none" without a
+        raft) and what the model's optional ``sample()`` adds (laws, static yield torque)."""
+        if self.raft is None:
+            return {"model": NO_RAFT}
+        sample = getattr(self.raft, "sample", None)
+        return {"model": self.raft.key, **(sample() if callable(sample) else {})}
+
     def pop_events(self) -> list[tuple[int, str]]:
         events: list[tuple[int, str]] = []
         for device in self.devices.values():

@@ -275,6 +275,21 @@ def test_scene_commands(bench: Bench, tmp_path: Path) -> None:
     ])
 
 
+def test_scene_raft_states_the_model_and_its_static_yield_torque(bench: Bench) -> None:
+    """SCENE:RAFT? is JSON; a Bingham raft's static yield torque is what its scene text gives
+    through the yield formula 2 pi tau_0 ((R - e)^2 + R^2) (the protocols' own reading)."""
+    from granular_raft.protocols.measure.scene_info import parse_scene_info
+
+    assert json.loads(bench.text("SCENE:RAFT?")) == {"model": "none"}
+    bench.run([("SCENE:LOAD raft-bingham-0.76", "OK")])
+    sample = json.loads(bench.text("SCENE:RAFT?"))
+    assert sample["model"] == "bingham" and sample["phi"] == 0.76
+    stated = parse_scene_info(bench.text("SCENE:YAML?")).static_yield_torque_n_m
+    assert sample["static_yield_torque_n_m"] == pytest.approx(stated, rel=1e-12)
+    assert sample["laws"]["inner"] == sample["laws"]["outer"]
+    assert sample["laws"]["outer"]["flow_index"] == 1.0
+
+
 def test_seed_makes_runs_repeatable(bench: Bench) -> None:
     def run() -> str:
         bench.run([("SCENE:LOAD blank", "OK"), ("SYST:SEED 123", "OK"), ("TORQ 1e-6", "OK"),

@@ -1,7 +1,8 @@
 """The DEM-calibrated raft: the fit of its table, its scene and its place on the rheometer.
 
-Tables here are synthetic: each point's stress is the Bingham law's exact march across that
-gap (solve_gap, no liquid) at known tau_0 and eta_s, so that the fit has a known answer.
+Tables here are synthetic: each point's stress is a known law's exact march across that gap
+(solve_gap, no liquid; the Bingham law of TAU_0_N_M and ETA_S_N_S_M unless a test gives
+others), so that the fit has a known answer.
 """
 
 from __future__ import annotations
@@ -24,8 +25,12 @@ from granular_raft.instrument.flowcurve.spec import (
 )
 from granular_raft.instrument.rafts.bingham.model import BinghamRaft
 from granular_raft.instrument.rafts.calibrated import table as table_module
-from granular_raft.instrument.rafts.calibrated.fit import FitError, GapModel, fit_bingham
-from granular_raft.instrument.rafts.calibrated.model import DemCalibratedRaft, calibrated_sectors
+from granular_raft.instrument.rafts.calibrated.fit import FitError, GapModel, fit_bingham, fit_law
+from granular_raft.instrument.rafts.calibrated.model import (
+    OWN_FIELDS,
+    DemCalibratedRaft,
+    calibrated_sectors,
+)
 from granular_raft.instrument.rafts.calibrated.table import (
     CalibrationPoint,
     CalibrationTable,
@@ -49,17 +54,25 @@ CYLINDER_M, GAP_M = 0.030, 0.0045
 RADII = {"inner": (CYLINDER_M, CYLINDER_M - GAP_M), "outer": (CYLINDER_M, CYLINDER_M + GAP_M)}
 
 
+BINGHAM = (TAU_0_N_M, ETA_S_N_S_M, 1.0)
+"""(tau_0 N/m, K, n) of the synthetic tables' default law."""
+
+
 def synthetic_table(radii: dict[str, tuple[float, float]] = RADII, sigma: float = SIGMA_N_M,
                     t_c: float = T_C_S, key: str = "k", rel_se: float = 0.02,
-                    noise: np.random.Generator | None = None) -> CalibrationTable:
-    """Both gaps at RATES; stress exact (or plus Gaussian noise of the stated SE)."""
+                    noise: np.random.Generator | None = None,
+                    laws: dict[str, tuple[float, float, float]] | None = None,
+                    rates: tuple[float, ...] = RATES) -> CalibrationTable:
+    """Both gaps at ``rates``; stress exact (or plus Gaussian noise of the stated SE) for each
+    gap's law (tau_0, K, n), BINGHAM by default."""
     gaps = {}
     for gap, (r_moving, r_fixed) in radii.items():
         model = GapModel(r_moving, r_fixed)
+        tau_0, consistency, index = (laws or {}).get(gap, BINGHAM)
         points = []
-        for rate in RATES:
+        for rate in rates:
             omega = rate * abs(r_fixed - r_moving) / (t_c * r_moving)
-            tau = model.stress_n_m(omega, TAU_0_N_M, ETA_S_N_S_M)
+            tau = model.stress_n_m(omega, tau_0, consistency, index)
             se = rel_se * tau
             if noise is not None:
                 tau += se * noise.standard_normal()
@@ -133,6 +146,58 @@ def test_fit_refuses_a_point_without_a_standard_error() -> None:
         fit_bingham(bad)
 
 
+# -- Herschel-Bulkley and one law per gap ------------------------------------------------
+HB = (0.004 * SIGMA_N_M, 3.0 * SIGMA_N_M * T_C_S**0.6, 0.6)
+"""A shear-thinning law (tau_0, K in N s^n/m, n) with a stress of the DEM tables' size."""
+HB_RATES = (1e-3, 3e-3, 1e-2, 3e-2)
+
+
+def test_the_march_of_a_power_law_gap_is_the_analytic_couette() -> None:
+    """tau_0 = 0: Omega = (n / 2) (T / (2 pi K))^(1/n) (R1^(-2/n) - R2^(-2/n)), R1 < R2
+    (integrate gamma_dot = (tau / K)^(1/n), tau = T / (2 pi r^2), over d omega = gamma dr / r)."""
+    r1, r2 = RADII["outer"]
+    _, k, n = HB
+    torque = 3e-6
+    omega = 0.5 * n * (torque / (2 * math.pi * k)) ** (1 / n) * (r1 ** (-2 / n) - r2 ** (-2 / n))
+    model = GapModel(r1, r2)
+    assert model.torque_n_m(omega, 0.0, k, flow_index=n) == pytest.approx(torque, rel=1e-6)
+    # and the march with n = 1 is Bingham's, bit for bit
+    assert model.torque_n_m(0.7, TAU_0_N_M, ETA_S_N_S_M, flow_index=1.0) == \
+        model.torque_n_m(0.7, TAU_0_N_M, ETA_S_N_S_M)
+
+
+def test_herschel_bulkley_fit_recovers_its_law_where_bingham_cannot() -> None:
+    table = synthetic_table(laws={"inner": HB, "outer": HB}, rates=HB_RATES)
+    fit = fit_law(table, "herschel-bulkley")
+    assert (fit.tau_0_n_m, fit.consistency_n_sn_m, fit.flow_index) == pytest.approx(HB, rel=1e-5)
+    assert fit.dof == 5 and fit.chi2 < 1e-8
+    assert "Herschel-Bulkley" in fit.describe() and "n = 0.6" in fit.describe()
+    with pytest.raises(ValueError, match="consistency K"):
+        _ = fit.eta_s_n_s_m
+    line = fit_bingham(table)
+    assert line.reduced_chi2 > 20  # a straight line misses the curve by several SEs (2 %)
+
+
+def test_herschel_bulkley_needs_three_rates() -> None:
+    table = synthetic_table(laws={"inner": HB, "outer": HB}, rates=HB_RATES[:2])
+    with pytest.raises(FitError, match="3 or more rates; the table has 2.*'bingham'"):
+        fit_law(table, "herschel-bulkley")
+    with pytest.raises(FitError, match="unknown law 'power'; allowed: herschel-bulkley, bingham"):
+        fit_law(table, "power")
+
+
+def test_a_law_per_gap_fits_gaps_that_one_local_law_cannot() -> None:
+    """Two gaps of different laws (as the DEM's are, docs/calibrated-raft.md): each gap's own
+    fit recovers its law; one law for both misses by many SEs."""
+    inner = (1.3 * TAU_0_N_M, 1.4 * ETA_S_N_S_M, 1.0)
+    table = synthetic_table(laws={"inner": inner}, rates=HB_RATES)
+    for gap, law in (("inner", inner), ("outer", BINGHAM)):
+        fit = fit_law(table, "bingham", gaps=(gap,))
+        assert (fit.tau_0_n_m, fit.eta_s_n_s_m) == pytest.approx(law[:2], rel=1e-6)
+        assert {p.gap for p in fit.residuals} == {gap} and fit.dof == 2
+    assert fit_law(table, "bingham").reduced_chi2 > 10
+
+
 # -- the scene --------------------------------------------------------------------------
 def scene_data(phi: str = "0.76") -> dict:
     """raft-dem-calibrated-PHI without torque noise or ripple (two runs compare exactly)."""
@@ -152,6 +217,8 @@ def sectors_of(tmp_path: Path, data: dict) -> dict[str, DemConfig]:
     """The DEM sectors of the same scene with model dem (its face-value twin)."""
     twin = json.loads(json.dumps(data))
     twin["raft"]["model"] = "dem"
+    for own in OWN_FIELDS:  # the calibrated raft's own keys are no DEM physics
+        twin["raft"].pop(own.name, None)
     return dict(load_scene(write_scene(tmp_path / "twin.yaml", twin)).raft.sectors)
 
 
@@ -180,7 +247,7 @@ def test_calibrated_scenes_share_the_face_value_scenes_key(phi: str) -> None:
     assert all(data[k] == face_data[k] for k in ("seed", "geometry", "liquid", "camera"))
     sectors, own = calibrated_sectors(data["raft"], face.raw, "calibrated")
     assert physics_key(sectors) == physics_key(face.raft.sectors)
-    assert own == {"stick_speed_rad_s": 1e-6}
+    assert own == {"stick_speed_rad_s": 1e-6, "law": "bingham", "law_per_gap": True}
 
 
 def test_without_a_table_the_error_names_key_scene_and_command(tmp_path: Path,
@@ -277,12 +344,14 @@ def csr_torques(emu: Emulator, speed_rad_s: float, seconds: float) -> np.ndarray
 def test_calibrated_raft_on_the_rheometer_is_the_bingham_raft_of_its_fit(
         tmp_path: Path, cache: Path) -> None:
     data = scene_data()
+    data["raft"]["law_per_gap"] = False  # one law: a bingham scene of it is the same raft
     sectors = sectors_of(tmp_path, data)
     key = physics_key(sectors)
     write_table(table_for(sectors, key), cache / f"{key}.json")
     calibrated = write_scene(tmp_path / "calibrated.yaml", data)
 
     scene = load_scene(calibrated)
+    assert not scene.raft.per_gap
     fit = scene.raft.fit
     assert fit.tau_0_n_m == pytest.approx(TAU_0_N_M, rel=1e-6)
     assert fit.eta_s_n_s_m == pytest.approx(ETA_S_N_S_M, rel=1e-6)
@@ -311,3 +380,41 @@ def test_calibrated_raft_on_the_rheometer_is_the_bingham_raft_of_its_fit(
     clean = csr_torques(emu, speed, SECONDS)
     # the raft's share is a real part of the reading (not a comparison of two blanks)
     assert ours[-100:].mean() > 1.5 * clean[-100:].mean()
+
+
+@pytest.mark.parametrize("law", ["bingham", "herschel-bulkley"])
+def test_each_gap_runs_its_own_fitted_law_on_the_rheometer(tmp_path: Path, cache: Path,
+                                                          law: str) -> None:
+    """Gaps of different laws: the raft's torque on the compiled path (liquid drag off) is the
+    sum of each gap's law marched alone (16 graded bins against 64 uniform: within 1e-5)."""
+    data = scene_data()
+    data["raft"]["law"] = law
+    sectors = sectors_of(tmp_path, data)
+    key = physics_key(sectors)
+    laws = {"inner": (1.3 * HB[0], 1.4 * HB[1], HB[2]), "outer": HB} if law != "bingham" else \
+        {"inner": (1.3 * TAU_0_N_M, 1.4 * ETA_S_N_S_M, 1.0), "outer": BINGHAM}
+    write_table(table_for(sectors, key, laws=laws, rates=HB_RATES), cache / f"{key}.json")
+    emu = Emulator(write_scene(tmp_path / "calibrated.yaml", data))
+    raft = emu.raft
+    assert raft.config.per_gap and raft.fits["inner"].law == law
+    for gap in ("inner", "outer"):
+        got = raft.config.law(gap)
+        assert (got.yield_stress_n_m, got.consistency, got.flow_index) == pytest.approx(
+            laws[gap], rel=1e-5)
+    raft.tables.conductance[:] = 0.0
+    speed = 0.8
+    coupling = raft.exchange(2e-3, speed, speed, np.zeros(raft.cell.n_bins), 1.0)
+    expected = 0.0
+    for gap, cfg in sectors.items():
+        tau_0, k, n = laws[gap]
+        model = GapModel(moving_wall_radius_m(cfg), fixed_wall_radius_m(cfg))
+        expected += model.torque_n_m(speed, tau_0, k, flow_index=n)
+    assert coupling.torque_n_m == pytest.approx(expected, rel=1e-5)
+    assert "inner gap: " in raft.describe() and "outer gap: " in raft.describe()
+
+
+def test_an_unknown_law_is_refused_naming_the_allowed_ones(tmp_path: Path, cache: Path) -> None:
+    data = scene_data()
+    data["raft"]["law"] = "power-law"
+    with pytest.raises(ConfigError, match=r"raft\.law = 'power-law'.*bingham"):
+        load_scene(write_scene(tmp_path / "calibrated.yaml", data))

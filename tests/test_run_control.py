@@ -56,7 +56,7 @@ class Interferer(threading.Thread):
     def __init__(self, backend: ZmqBackend) -> None:
         super().__init__(daemon=True)
         self.backend = backend
-        self.replies: list[str] = []
+        self.replies: list[tuple[str, str]] = []  # (reply to SPE 3, SYST:LOCK? right after)
         self.saw_run = threading.Event()
         self.stop = threading.Event()
 
@@ -65,7 +65,10 @@ class Interferer(threading.Thread):
             holder = self.backend.query("SYST:LOCK?")
             if holder == "OTHER":
                 self.saw_run.set()
-                self.replies.append(str(self.backend.query("SPE 3")))
+                reply = str(self.backend.query("SPE 3"))
+                # the run may give control back between the two requests: then the setting
+                # is taken, and who holds control right after says so
+                self.replies.append((reply, str(self.backend.query("SYST:LOCK?"))))
             elif self.saw_run.is_set():  # the run gave control back
                 return
             self.stop.wait(0.02)  # pacing, not timing: a few requests per point suffice
@@ -84,8 +87,11 @@ def test_a_second_clients_setting_during_a_run_is_refused_and_cannot_corrupt_it(
         interferer.join(WAIT_S)
     assert code == 0, output
     assert interferer.saw_run.is_set() and interferer.replies
-    assert all(reply.startswith("ERR -221,") and "SYST:LOCK" in reply
-               for reply in interferer.replies), interferer.replies[:3]
+    refused = [r for r, _ in interferer.replies if r.startswith("ERR -221,") and "SYST:LOCK" in r]
+    assert refused, interferer.replies[:3]
+    # a setting taken was sent once the run had given control back (nobody held it after)
+    assert all(reply.startswith("ERR -221,") or (reply == "OK" and holder == "NONE")
+               for reply, holder in interferer.replies), interferer.replies[:3]
     table = read_results(out)
     np.testing.assert_allclose(table["omega_rad_s"], np.geomspace(0.1, 2.0, 3), rtol=1e-4)
     assert other.query("SYST:LOCK?") == "NONE"  # given back at the end

@@ -145,7 +145,7 @@ def _task_names(path: Path) -> list[str]:
 def _open_working(plan, force: bool, command: str) -> tuple[dict, dict]:
     """The working file of each gap (created, checked, or replaced with --force) and the
     names of its stored tasks."""
-    from granular_raft.instrument.flowcurve.cli import _root_attrs
+    from granular_raft.instrument.flowcurve.cli import flow_curve_attrs
     from granular_raft.instrument.flowcurve.store import FlowCurveFile, FlowCurveFileError
     from granular_raft.instrument.rafts.calibrated.table import GAPS
 
@@ -165,7 +165,7 @@ def _open_working(plan, force: bool, command: str) -> tuple[dict, dict]:
                         "discard its tasks and start again") from None
                 click.echo(f"{path}: other settings, discarded (--force)", err=True)
                 path.unlink()
-        stored[gap] = set(store.open_or_create(spec, cfg, _root_attrs(cfg, plan.scene),
+        stored[gap] = set(store.open_or_create(spec, cfg, flow_curve_attrs(cfg, plan.scene),
                                                command))
         stores[gap] = store
     return stores, stored
@@ -200,12 +200,13 @@ def _measure(plan, rates, seeds: int, workers: int, scheduler: str | None, force
     if not jobs:
         return stores, failed
     jit_cache.refresh()  # before any worker loads numba's cache
-    total = math.fsum(j.strain for j in jobs) * (1 + 1e-9)  # sums of the steps stay below
-    bar_format = ("{l_bar}{bar}| {n:.2f}/{total:.2f} strain [{elapsed}<{remaining}"
-                  "{postfix}]")
+    # the bar counts work (strain x disks / rate, Job.cost), so its remaining time means time
+    total = math.fsum(j.cost for j in jobs) * (1 + 1e-9)  # sums of the steps stay below
+    bar_format = ("{desc}: {percentage:3.0f}%|{bar}| of the DEM work, " + f"{len(jobs)} tasks "
+                  "[{elapsed}<{remaining}{postfix}]")
     try:
         with dask_client(workers, scheduler) as client, \
-                tqdm(total=total, unit="strain", file=sys.stderr, desc="calibrate",
+                tqdm(total=total, file=sys.stderr, desc="calibrate",
                      bar_format=bar_format) as bar:
             def done(job, res) -> None:
                 stores[job.gap].store_task(res)
@@ -213,7 +214,7 @@ def _measure(plan, rates, seeds: int, workers: int, scheduler: str | None, force
                                     f"{res.attrs['cpu_s_per_strain']:.0f} cpu_s/strain")
 
             run_jobs(client, jobs, done, lambda job, err: failed.append((job.name, err)),
-                     lambda strain: bar.update(min(strain, bar.total - bar.n)))
+                     lambda work: bar.update(min(work, bar.total - bar.n)))
     except SchedulerUnreachable as err:
         raise click.ClickException(f"--scheduler: {err}") from None
     return stores, failed
@@ -224,7 +225,7 @@ def _table(plan, stores):
     import json
 
     from granular_raft.instrument.calibrate import plan as P
-    from granular_raft.instrument.flowcurve.cli import _root_attrs, _summarise
+    from granular_raft.instrument.flowcurve.cli import flow_curve_attrs, summarise_store
     from granular_raft.instrument.rafts.calibrated.table import GAPS
 
     summaries, disks, commands = {}, {}, []
@@ -232,7 +233,7 @@ def _table(plan, stores):
         store = stores[gap]
         first = store.read_tasks()[0]
         disks[gap] = int(first.attrs["n_mobile"])
-        summary = _summarise(store, plan.blocks, _root_attrs(plan.cfgs[gap], plan.scene),
+        summary = summarise_store(store, plan.blocks, flow_curve_attrs(plan.cfgs[gap], plan.scene),
                              None, plan.scene)
         summaries[gap] = summary
         commands.append(json.loads(store.attrs()["commands_json"]))

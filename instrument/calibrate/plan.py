@@ -34,7 +34,7 @@ from granular_raft.instrument.rafts.calibrated.table import (
 from granular_raft.instrument.rafts.dem.config import DemConfig
 from granular_raft.instrument.rafts.dem.geometry import min_sector_angle_rad
 from granular_raft.instrument.rafts.dem.model import DemRaftSetup, sector_seed
-from granular_raft.instrument.scenes.load import _resolve
+from granular_raft.instrument.scenes.load import resolve_scene_text
 from granular_raft.instrument.scenes.schema import parse_scene
 
 CALIBRATED_MODEL = "dem-calibrated"
@@ -95,7 +95,7 @@ def load_sectors(name_or_path: str) -> SceneSectors:
     rest of the scene is validated as usual, then its raft section by the calibrated model's
     ``calibrated_sectors``. PlanError("SCENE") for a scene without both sectors; ConfigError
     or FileNotFoundError for a scene that cannot be loaded."""
-    source, text = _resolve(name_or_path)
+    source, text = resolve_scene_text(name_or_path)
     try:
         data = load_yaml(text)
     except yaml.YAMLError:

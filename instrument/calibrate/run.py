@@ -163,7 +163,9 @@ def run_jobs(client: Any, jobs: Sequence[Job],
              on_error: Callable[[Job, BaseException], None],
              progress: Callable[[float], None]) -> None:
     """Run ``jobs`` on ``client``'s cluster; ``on_done`` gets each result in this process as
-    it finishes, ``on_error`` each job that raised (the others go on), ``progress`` strain."""
+    it finishes, ``on_error`` each job that raised (the others go on), ``progress`` the work
+    done, in units of Job.cost (a task's strain weighted by its cost per strain, so that a
+    slow low-rate task counts for what it costs and the bar's remaining time means time)."""
     from distributed import as_completed
 
     run_id = uuid.uuid4().hex
@@ -178,15 +180,16 @@ def run_jobs(client: Any, jobs: Sequence[Job],
         with lock:
             if rid != run_id or name in finished or name not in by_name:
                 return
-            step = min(strain, by_name[name].strain - reported.get(name, 0.0))
+            job = by_name[name]
+            step = min(strain, job.strain - reported.get(name, 0.0))
             reported[name] = reported.get(name, 0.0) + step
-        progress(step)
+        progress(step * job.cost / job.strain)
 
     def finish(job: Job) -> None:
         with lock:
             finished.add(job.name)
             rest = job.strain - reported.get(job.name, 0.0)
-        progress(max(rest, 0.0))
+        progress(max(rest, 0.0) * job.cost / job.strain)
 
     client.subscribe_topic(PROGRESS_TOPIC, on_event)
     futures = {}

@@ -79,5 +79,8 @@ def register(group: click.Group) -> None:
         from granular_raft.instrument.calibrate.cli import calibrate
 
         group.add_command(calibrate)
+        from granular_raft.instrument.fidelity.cli import bench_fidelity
+
+        bench.add_command(bench_fidelity, "fidelity")
     group.add_command(sim)
     group.add_command(bench)

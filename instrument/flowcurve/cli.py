@@ -93,7 +93,7 @@ def sim_flow_curve(scene: str, rates: str, seeds: int, strain: float, settle_str
                f"{path} --workers {workers}" + (f" --plot {plot}" if plot else "")
                + (" --no-run" if no_run else ""))
     store = FlowCurveFile(path)
-    attrs = _root_attrs(cfg, name)
+    attrs = flow_curve_attrs(cfg, name)
     try:
         if no_run:
             if not store.path.exists():
@@ -120,7 +120,7 @@ def sim_flow_curve(scene: str, rates: str, seeds: int, strain: float, settle_str
                                        "(rerun the same command to go on)")
         stopped.exit_code = EXIT_INTERRUPTED
         raise stopped from None
-    summary = _summarise(store, blocks, attrs, plot, name)
+    summary = summarise_store(store, blocks, attrs, plot, name)
     if summary is not None:
         _print(summary)
     if not no_run and failed:
@@ -128,7 +128,9 @@ def sim_flow_curve(scene: str, rates: str, seeds: int, strain: float, settle_str
                                    f"stored in {path}")
 
 
-def _root_attrs(cfg, name: str) -> dict:
+def flow_curve_attrs(cfg, name: str) -> dict:
+    """The root attributes of a flow-curve file of sector ``cfg`` of scene ``name``: scales,
+    radii and the paper's law at its phi (also used by ``rheo calibrate``)."""
     from granular_raft.instrument.flowcurve import spec as S
     from granular_raft.instrument.flowcurve.law import bingham_law
 
@@ -165,7 +167,9 @@ def _run(cfg, spec, todo, workers, store) -> list:
     return failed
 
 
-def _summarise(store, blocks: int, attrs: dict, plot: str | None, name: str):
+def summarise_store(store, blocks: int, attrs: dict, plot: str | None, name: str):
+    """Combine a flow-curve file's finished tasks into its summary (None without any), and
+    plot it if asked (also used by ``rheo calibrate``)."""
     from granular_raft.instrument.flowcurve.combine import summarise
     from granular_raft.instrument.flowcurve.law import BinghamLaw
     from granular_raft.instrument.flowcurve.plot import plot_flow_curve

@@ -61,7 +61,7 @@ def _builtin(text_name: str) -> tuple[str, str] | None:
     return None
 
 
-def _resolve(name_or_path: str | Path) -> tuple[str, str]:
+def resolve_scene_text(name_or_path: str | Path) -> tuple[str, str]:
     """Return (source label, YAML text) for a built-in name or any readable file path."""
     text_name = str(name_or_path).strip()
     found = _builtin(text_name)
@@ -122,5 +122,5 @@ class SceneLibrary:
 
 def load_scene(name_or_path: str | Path) -> Scene:
     """Load a built-in scene by name or a scene file by path, validated."""
-    source, text = _resolve(name_or_path)
+    source, text = resolve_scene_text(name_or_path)
     return parse_scene(text, source)

@@ -62,6 +62,8 @@ SYSTEM_COMMANDS: tuple[Command, ...] = (
             core=True, arg=Arg("text", "a built-in scene name or a path to a scene file")),
     Command("SCENE:LIST?", h.scene_list, "built-in scene names", reply="name,name,..."),
     Command("SCENE:YAML?", h.scene_yaml, "the loaded scene as YAML text", reply="YAML text"),
+    Command("SCENE:RAFT?", h.scene_raft, "the loaded raft as the emulator models it (JSON)",
+            reply='{"model": ..., "static_yield_torque_n_m": ..., ...}'),
     Command("SYSTem:SEED", h.set_seed, "re-seed the noise generators now",
             arg=Arg("int", "seed", "", fixed(0, SEED_MAX))),
     Command("SYSTem:SEED?", h.seed, "seed of the noise generators", reply="integer"),

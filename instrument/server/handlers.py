@@ -6,6 +6,8 @@ checks conditions that depend on state (SYST:ADV in REALTIME) before it changes 
 
 from __future__ import annotations
 
+import json
+
 from granular_raft.instrument.errors import (
     DATA_OUT_OF_RANGE,
     SCENE_ERROR,
@@ -170,3 +172,7 @@ def scene_list(ctx: Context, _arg: None) -> Reply:
 
 def scene_yaml(ctx: Context, _arg: None) -> Reply:
     return str(ctx.emulator.scene.yaml_text)
+
+
+def scene_raft(ctx: Context, _arg: None) -> Reply:
+    return json.dumps(ctx.emulator.raft_sample(), sort_keys=True, allow_nan=False)

@@ -45,10 +45,16 @@ class SceneInfo:
     """The scene's ``raft.model`` (``bingham``, ``dem``, ...); ``None``: no raft (a blank)."""
     raft: dict[str, Any] | None = None
     """The scene's ``raft:`` section as written (``None``: no raft)."""
+    yield_torque_n_m: float | None = None
+    """The static yield torque as the instrument states it (``SCENE:RAFT?``), when the scene
+    text has no yield stress (a raft whose law is fitted at load); it takes precedence."""
 
     @property
     def static_yield_torque_n_m(self) -> float:
-        """2 pi tau_0 ((R - e)^2 + R^2): the smallest torque that makes the raft flow."""
+        """The smallest torque that makes the raft flow: the instrument's own figure where it
+        gives one, else 2 pi tau_0 ((R - e)^2 + R^2) from the scene text."""
+        if self.yield_torque_n_m is not None:
+            return self.yield_torque_n_m
         if self.yield_stress_n_m is None:
             raise SceneInfoError(f"scene {self.name!r} has no raft with a yield stress")
         r, e = self.radius_m, self.inner_gap_m

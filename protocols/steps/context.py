@@ -8,6 +8,8 @@ several kinds share: the scene (load, text, what it says), progress reports, gro
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -118,6 +120,8 @@ class RunContext:
     done: int = 0
     scene: str | None = None
     scene_text: str | None = None
+    yield_torque: float | None = None
+    """The instrument's stated static yield torque (N·m; nan: none), cached per scene load."""
     sample: SampleInfo | None = None
     group: h5py.Group | None = None
     measured: dict[str, list[PointResult]] = field(default_factory=dict)
@@ -147,7 +151,7 @@ class RunContext:
         if self.seed is not None:
             self.rheo.seed = self.seed
         self.sampler.resync()
-        self.scene, self.scene_text = scene, None
+        self.scene, self.scene_text, self.yield_torque = scene, None, None
 
     def scene_yaml(self) -> str:
         """SCENE:YAML? of the loaded scene ("" if the instrument has none), cached per load."""
@@ -160,14 +164,34 @@ class RunContext:
         return self.scene_text
 
     def scene_info(self) -> SceneInfo:
-        """What the scene text says of the sample (for torques relative to the yield torque)."""
+        """What the scene text says of the sample (for torques relative to the yield torque).
+
+        A raft whose scene text states no yield stress (its law is fitted when the scene
+        loads) takes the static yield torque the instrument states (``SCENE:RAFT?``, an
+        emulator extension; an instrument without it leaves the torque unknown)."""
         try:
-            return parse_scene_info(self.scene_yaml())
+            info = parse_scene_info(self.scene_yaml())
         except SceneInfoError as exc:
             raise StepError(
                 f"torques relative to the yield torque need the sample's yield stress: {exc}; "
                 "give the torques in N·m instead (relative_to: none)"
             ) from None
+        if info.yield_stress_n_m is None and info.raft_model is not None:
+            info = dataclasses.replace(info, yield_torque_n_m=self.stated_yield_torque_n_m())
+        return info
+
+    def stated_yield_torque_n_m(self) -> float | None:
+        """The instrument's static yield torque of its raft (N·m), or None where it states
+        none (no such query, or a model without a closed form); cached per scene load."""
+        if self.yield_torque is None:
+            try:
+                value = self.rheo.raft_sample.get("static_yield_torque_n_m")
+            except (InstrumentError, ValueError, AttributeError):
+                self.rheo.clear()
+                value = None
+            self.yield_torque = (float(value) if isinstance(value, (int, float))
+                                 and math.isfinite(value) and value > 0 else math.nan)
+        return None if math.isnan(self.yield_torque) else self.yield_torque
 
     def step_attrs(self, kind: str) -> dict[str, object]:
         """The attributes every step group starts with."""

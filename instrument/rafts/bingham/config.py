@@ -45,8 +45,23 @@ BINGHAM_FIELDS = [
 
 
 @dataclass(frozen=True)
+class YieldLaw:
+    """tau = tau_0 + K gamma_dot^n above tau_0 (N/m), rigid below: Bingham's for n = 1 (K is
+    then eta_s in N s/m), Herschel-Bulkley's otherwise (K in N s^n / m)."""
+
+    yield_stress_n_m: float
+    consistency: float
+    flow_index: float = 1.0
+
+
+@dataclass(frozen=True)
 class BinghamRaftConfig:
-    """Validated Bingham raft with its derived constants (SI)."""
+    """Validated Bingham raft with its derived constants (SI).
+
+    ``gap_laws`` (only the DEM-calibrated raft sets it; a ``bingham`` scene section has no
+    such key) gives each gap ("inner", "outer") its own :class:`YieldLaw`; without it both
+    gaps carry the Bingham law of ``yield_stress_n_m`` and ``surface_viscosity_n_s_m``.
+    """
 
     phi: float
     sigma_n_m: float
@@ -55,6 +70,13 @@ class BinghamRaftConfig:
     surface_viscosity_n_s_m: float
     stick_speed_rad_s: float
     viscosity_from_law: bool
+    gap_laws: Mapping[str, YieldLaw] | None = None
+
+    def law(self, gap: str) -> YieldLaw:
+        """The law of ``gap`` ("inner" or "outer")."""
+        if self.gap_laws is not None:
+            return self.gap_laws[gap]
+        return YieldLaw(self.yield_stress_n_m, self.surface_viscosity_n_s_m)
 
 
 def capillary_scales(chi_n_m: float, contact_angle_deg: float, diameter_m: float,

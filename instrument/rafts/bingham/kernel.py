@@ -17,12 +17,16 @@ from numba import njit
 
 from granular_raft.instrument.cell.liquid import surface_omega
 from granular_raft.instrument.devices.rheometer import kernel as rk
-from granular_raft.instrument.rafts.bingham.solve import solve_gap
+from granular_raft.instrument.rafts.bingham.solve import REL_TOL, solve_gap
 
-C_TAU0 = 0      # yield stress (N/m)
-C_ETA = 1       # surface viscosity (N s/m)
-C_BAND = 2      # Karnopp stick band (rad/s)
-N_CONSTS = 3
+C_BAND = 0      # Karnopp stick band (rad/s)
+N_CONSTS = 1
+L_TAU0 = 0      # yield stress (N/m)
+L_ETA = 1       # surface viscosity (N s/m), or Herschel-Bulkley consistency (N s^n/m)
+L_INDEX = 2     # flow index n (1: Bingham)
+N_LAW = 3
+GAP_ORDER = ("inner", "outer")
+"""Row order of the per-gap arrays (index, laws, guess)."""
 
 
 class BinghamTables(NamedTuple):
@@ -32,7 +36,8 @@ class BinghamTables(NamedTuple):
     :func:`.solve.march_tables`); index (2, n) int64: liquid bin of each march position, from
     the cylinder to the fixed wall; conductance (n_bins,): the liquid's G_j; march_g,
     march_wl, march_out (n,): work; info (2,): the solver's sensitivity and call count;
-    consts (N_CONSTS,): tau_0, eta_s, stick band; guess (2,): last wall torque per gap.
+    consts (N_CONSTS,): the stick band; laws (2, N_LAW): per gap tau_0, eta_s (or K) and flow
+    index; guess (2,): last wall torque per gap. Gaps in GAP_ORDER.
     """
 
     inv_area: np.ndarray
@@ -44,6 +49,7 @@ class BinghamTables(NamedTuple):
     march_out: np.ndarray
     info: np.ndarray
     consts: np.ndarray
+    laws: np.ndarray
     guess: np.ndarray
 
 
@@ -60,9 +66,9 @@ def _solve_both(omega: float, fstate: np.ndarray, raft: rk.RaftIO, t: BinghamTab
         for j in range(n):
             t.march_g[j] = t.conductance[t.index[gap, j]]
             t.march_wl[j] = raft.omega_liquid[t.index[gap, j]]
-        torque = solve_gap(omega, t.inv_area[gap], t.len_over_r[gap], t.consts[C_TAU0],
-                           t.consts[C_ETA], t.march_g, t.march_wl, t.march_out, t.guess[gap],
-                           t.info)
+        torque = solve_gap(omega, t.inv_area[gap], t.len_over_r[gap], t.laws[gap, L_TAU0],
+                           t.laws[gap, L_ETA], t.march_g, t.march_wl, t.march_out, t.guess[gap],
+                           t.info, REL_TOL, t.laws[gap, L_INDEX])
         t.guess[gap] = torque
         for j in range(n):
             raft.omega_raft[t.index[gap, j]] = t.march_out[j]

@@ -8,6 +8,7 @@ per liquid bin.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -21,9 +22,12 @@ from granular_raft.instrument.rafts.bingham.config import (
 )
 from granular_raft.instrument.rafts.bingham.kernel import (
     C_BAND,
-    C_ETA,
-    C_TAU0,
+    GAP_ORDER,
+    L_ETA,
+    L_INDEX,
+    L_TAU0,
     N_CONSTS,
+    N_LAW,
     BinghamTables,
     advance_bingham,
     bingham_exchange,
@@ -33,7 +37,12 @@ from granular_raft.instrument.rafts.bingham.solve import march_tables
 
 
 class BinghamRaft:
-    """tau = tau_0 + eta_s gamma_dot across both gaps, solved at every liquid period."""
+    """tau = tau_0 + eta_s gamma_dot across both gaps, solved at every liquid period.
+
+    The law of each gap is the config's ``law(gap)``: one Bingham law for a ``bingham``
+    scene; the calibrated raft may give Herschel-Bulkley laws (tau = tau_0 + K gamma_dot^n)
+    and a law per gap.
+    """
 
     key: ClassVar[str] = "bingham"
     surface: ClassVar[str] = "raft"
@@ -50,15 +59,19 @@ class BinghamRaft:
 
     def __init__(self, config: BinghamRaftConfig, cell: RaftCell,
                  liquid_period_s: float) -> None:
-        gaps = [cell.gaps[name] for name in ("inner", "outer")]
+        gaps = [cell.gaps[name] for name in GAP_ORDER]
         if gaps[0][1].shape != gaps[1][1].shape:
             raise ValueError("the Bingham raft needs the same number of bins in both gaps")
         tables = [march_tables(faces) for faces, _ in gaps]
         n = gaps[0][1].shape[0]
         consts = np.zeros(N_CONSTS)
-        consts[C_TAU0] = config.yield_stress_n_m
-        consts[C_ETA] = config.surface_viscosity_n_s_m
         consts[C_BAND] = config.stick_speed_rad_s
+        laws = np.zeros((len(GAP_ORDER), N_LAW))
+        for row, name in enumerate(GAP_ORDER):
+            law = config.law(name)
+            laws[row, L_TAU0] = law.yield_stress_n_m
+            laws[row, L_ETA] = law.consistency
+            laws[row, L_INDEX] = law.flow_index
         self.config = config
         self.cell = cell
         self.tables = BinghamTables(
@@ -67,7 +80,7 @@ class BinghamRaft:
             index=np.ascontiguousarray(np.stack([index for _, index in gaps]).astype(np.int64)),
             conductance=np.ascontiguousarray(cell.conductance_n_m_s, dtype=np.float64),
             march_g=np.zeros(n), march_wl=np.zeros(n), march_out=np.zeros(n), info=np.zeros(2),
-            consts=consts, guess=np.zeros(2),
+            consts=consts, laws=laws, guess=np.zeros(2),
         )
         self.coupling_period_s = float(liquid_period_s)
         self.omega_raft_rad_s = np.zeros(cell.n_bins)
@@ -100,6 +113,27 @@ class BinghamRaft:
             static_backward_n_m=float(fstate[rk.S_RAFT_STATIC_NEG]),
         )
         return self._last
+
+    def static_yield_torque_n_m(self) -> float:
+        """Smallest cylinder torque (N m) that makes the raft flow, without liquid: each gap
+        yields first where its stress T / (2 pi r^2) is largest, at its smaller radius."""
+        return sum(2.0 * math.pi * self.config.law(name).yield_stress_n_m
+                   * float(np.min(self.cell.gaps[name][0])) ** 2 for name in GAP_ORDER)
+
+    def sample(self) -> dict[str, Any]:
+        """The raft as this model runs it (SCENE:RAFT?): scales, each gap's law, static yield."""
+        laws = {name: {"yield_stress_n_m": law.yield_stress_n_m, "consistency": law.consistency,
+                       "flow_index": law.flow_index}
+                for name, law in ((n, self.config.law(n)) for n in GAP_ORDER)}
+        return {"phi": self.config.phi, "sigma_n_m": self.config.sigma_n_m,
+                "capillary_time_s": self.config.capillary_time_s, "laws": laws,
+                "static_yield_torque_n_m": self.static_yield_torque_n_m(),
+                "describe": self.describe()}
+
+    def describe(self) -> str:
+        law = self.config.law("outer")
+        return (f"bingham raft (phi = {self.config.phi:g}): tau_0 = {law.yield_stress_n_m:.4g} "
+                f"N/m, eta_s = {law.consistency:.4g} N s/m")
 
     def snapshot(self, time_s: float) -> RaftSnapshot:
         return RaftSnapshot(time_s, bin_centres_m=self.cell.bin_centres_m.copy(),

@@ -4,7 +4,9 @@ Model (assumptions):
 
 - The raft is a 2-D material on the free surface, tau = tau_0 + eta_s gamma_dot above the yield
   stress tau_0 and rigid below it (tau in N/m, the stress integrated over the raft's
-  thickness; eta_s in N s/m). Surface shear rate gamma_dot = r |d omega / d r|.
+  thickness; eta_s in N s/m). Surface shear rate gamma_dot = r |d omega / d r|. The march also
+  takes the Herschel-Bulkley law tau = tau_0 + K gamma_dot^n (flow index n, consistency K in
+  N s^n / m, passed where eta_s is); n = 1 is the Bingham law, bit for bit.
 - Flow is azimuthal and steady on the raft's own time scale: its inertia (areal density
   ~0.07 kg/m^2) relaxes in microseconds against its viscosity, so the raft is solved
   quasi-statically at every raft update, not integrated in time.
@@ -29,6 +31,8 @@ from numba import njit
 
 SUBSTEPS = 8
 """Midpoint sub-steps per half cell in the march (resolves where yielding stops)."""
+REL_TOL = 1e-10
+"""Default shooting tolerance of the wall torque, relative to its scale."""
 
 
 def march_tables(faces_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -52,25 +56,29 @@ def march_tables(faces_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
 def _march(
     torque0: float, omega_wall: float, inv_area: np.ndarray, len_over_r: np.ndarray,
     tau0: float, eta_s: float, conductance: np.ndarray, omega_liquid: np.ndarray,
-    omega_out: np.ndarray,
+    omega_out: np.ndarray, flow_index: float,
 ) -> float:
     """March from the moving wall to the fixed wall; return omega at the fixed wall.
 
     Per segment the stress tau = T / (2 pi r^2) at sub-step midpoints gives the shear rate
-    (|tau| - tau_0) / eta_s where it yields, and d omega = -rate dr / r. At each bin centre the
-    torque carried on loses what the bin gives to the liquid, G (omega - omega_liquid).
-    ``omega_out`` receives the raft's angular velocity at the n bin centres.
+    ((|tau| - tau_0) / eta_s)^(1/n) where it yields, and d omega = -rate dr / r. At each bin
+    centre the torque carried on loses what the bin gives to the liquid,
+    G (omega - omega_liquid). ``omega_out`` receives the raft's angular velocity at the n bin
+    centres.
     """
     n = conductance.shape[0]
     torque = torque0
     omega = omega_wall
     inv_eta = 1.0 / eta_s
+    inv_index = 1.0 / flow_index
+    linear = flow_index == 1.0  # the Bingham law skips the power (same bits, less work)
     for j in range(n + 1):
         for k in range(SUBSTEPS):
             tau = torque * inv_area[j, k]
             excess = abs(tau) - tau0
             if excess > 0.0:
-                omega -= math.copysign(excess * inv_eta * len_over_r[j, k], tau)
+                rate = excess * inv_eta if linear else (excess * inv_eta) ** inv_index
+                omega -= math.copysign(rate * len_over_r[j, k], tau)
         if j < n:
             omega_out[j] = omega
             torque -= conductance[j] * (omega - omega_liquid[j])
@@ -81,7 +89,7 @@ def _march(
 def solve_gap(
     omega_wall: float, inv_area: np.ndarray, len_over_r: np.ndarray, tau0: float,
     eta_s: float, conductance: np.ndarray, omega_liquid: np.ndarray, omega_out: np.ndarray,
-    guess_n_m: float, info: np.ndarray, rel_tol: float = 1e-10,
+    guess_n_m: float, info: np.ndarray, rel_tol: float = REL_TOL, flow_index: float = 1.0,
 ) -> float:
     """Wall torque (N m) that the raft in one gap exerts against a wall turning at omega_wall.
 
@@ -89,9 +97,12 @@ def solve_gap(
     end speed is monotone in the torque, so a bracket is grown from ``guess_n_m`` and closed by
     the Illinois variant of regula falsi (robust like bisection, superlinear near the root).
     ``omega_out`` receives the raft's angular velocity profile; ``info[0]`` the sensitivity
-    dT/dOmega (N m s) from the first bracket, ``info[1]`` the number of marches.
+    dT/dOmega (N m s) from the first bracket, ``info[1]`` the number of marches. ``flow_index``
+    n makes the law Herschel-Bulkley's, with ``eta_s`` its consistency K (N s^n / m).
     """
-    scale = abs(tau0 / inv_area[0, 0]) + abs(eta_s * omega_wall / inv_area[0, 0])
+    speed = abs(omega_wall)
+    viscous = eta_s * (speed if flow_index == 1.0 else speed**flow_index)
+    scale = abs(tau0 / inv_area[0, 0]) + abs(viscous / inv_area[0, 0])
     for j in range(conductance.shape[0]):
         scale += conductance[j] * (abs(omega_wall) + abs(omega_liquid[j]))
     scale = max(scale, 1e-30)
@@ -99,7 +110,7 @@ def solve_gap(
     calls = 1
     low = guess_n_m
     f_low = _march(low, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance,
-                   omega_liquid, omega_out)
+                   omega_liquid, omega_out, flow_index)
     high, f_high = low, f_low
     if f_low > 0.0:  # torque too small: grow upward
         while f_high > 0.0:
@@ -107,7 +118,7 @@ def solve_gap(
             high = low + step
             step *= 4.0
             f_high = _march(high, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance,
-                            omega_liquid, omega_out)
+                            omega_liquid, omega_out, flow_index)
             calls += 1
     else:
         while f_low <= 0.0:
@@ -115,7 +126,7 @@ def solve_gap(
             low = high - step
             step *= 4.0
             f_low = _march(low, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance,
-                           omega_liquid, omega_out)
+                           omega_liquid, omega_out, flow_index)
             calls += 1
     # sensitivity from the expansion bracket (a finite difference over ~1e-3 of the torque;
     # the final bracket is too narrow for one)
@@ -127,7 +138,7 @@ def solve_gap(
         if not (low < root < high):
             root = 0.5 * (low + high)
         f_root = _march(root, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance,
-                        omega_liquid, omega_out)
+                        omega_liquid, omega_out, flow_index)
         calls += 1
         if f_root > 0.0:
             low, f_low = root, f_root
@@ -142,7 +153,7 @@ def solve_gap(
         if high - low <= rel_tol * scale or f_root == 0.0:
             break
     _march(root, omega_wall, inv_area, len_over_r, tau0, eta_s, conductance, omega_liquid,
-           omega_out)
+           omega_out, flow_index)
     info[0] = -1.0 / slope if slope < 0.0 else 0.0
     info[1] = calls + 1
     return root

@@ -21,7 +21,9 @@ from scipy import optimize, stats
 
 from granular_raft.instrument.cell.liquid import LiquidFlow
 from granular_raft.instrument.rafts.bingham.config import BinghamRaftConfig
-from granular_raft.instrument.rafts.bingham.solve import march_tables, solve_gap
+from granular_raft.instrument.rafts.bingham.solve import REL_TOL, march_tables, solve_gap
+
+GAP_NAMES = ("inner", "outer")
 
 
 @dataclass(frozen=True)
@@ -46,7 +48,7 @@ class SteadyRaftCell:
         self._liquid = raft_liquid
         self._raft = raft
         modal = raft_liquid.modal()
-        self._gaps = [modal.raft_gap_bins(gap) for gap in ("inner", "outer")]
+        self._gaps = [modal.raft_gap_bins(gap) for gap in GAP_NAMES]
         self._tables = [march_tables(g.faces_m) for g in self._gaps]
         self._conductance = np.asarray(modal.raft_conductance_n_m_s, dtype=float)
         self._guess = [0.0, 0.0]
@@ -61,14 +63,14 @@ class SteadyRaftCell:
         omega_raft = np.zeros_like(self._conductance)
         total = 0.0
         info = np.zeros(2)
-        for k, (gap, (_, inv_area, len_over_r)) in enumerate(zip(self._gaps, self._tables,
-                                                                  strict=True)):
+        for k, (name, gap, (_, inv_area, len_over_r)) in enumerate(
+                zip(GAP_NAMES, self._gaps, self._tables, strict=True)):
             out = np.zeros(gap.index.shape[0])
-            torque = solve_gap(speed, inv_area, len_over_r, self._raft.yield_stress_n_m,
-                               self._raft.surface_viscosity_n_s_m,
-                               np.ascontiguousarray(conductance[gap.index]),
+            law = self._raft.law(name)
+            torque = solve_gap(speed, inv_area, len_over_r, law.yield_stress_n_m,
+                               law.consistency, np.ascontiguousarray(conductance[gap.index]),
                                np.ascontiguousarray(omega_top[gap.index]), out,
-                               self._guess[k], info)
+                               self._guess[k], info, REL_TOL, law.flow_index)
             self._guess[k] = torque
             omega_raft[gap.index] = out
             total += torque

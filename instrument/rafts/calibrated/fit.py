@@ -1,14 +1,16 @@
-"""One Bingham law fitted to both gaps' DEM flow curves of a calibration table.
+"""One yield-stress law fitted to both gaps' DEM flow curves of a calibration table.
 
-The law is tau = tau_0 + eta_s gamma_dot (2D stresses in N/m, eta_s in N s/m), the one the
-Bingham raft solves (:mod:`..bingham.solve`). For each table point the model's wall torque is
-the exact march of that law across the point's own gap (its moving and fixed wall radii, no
-liquid under the raft: the DEM sectors were sheared alone) at the point's wall speed, by the
-same :func:`~..bingham.solve.solve_gap` the raft uses on the rheometer. Both parameters are
-fitted to all points of both gaps at once by weighted least squares on the torque,
+Two laws, both solved by the Bingham raft's march (:mod:`..bingham.solve`): Bingham's,
+tau = tau_0 + eta_s gamma_dot, and Herschel-Bulkley's, tau = tau_0 + K gamma_dot^n (flow index
+n, consistency K in N s^n / m; 2D stresses in N/m). For each table point the model's wall
+torque is the exact march of the law across the point's own gap (its moving and fixed wall
+radii, no liquid under the raft: the DEM sectors were sheared alone) at the point's wall speed,
+by the same :func:`~..bingham.solve.solve_gap` the raft uses on the rheometer. The parameters
+are fitted to all points of both gaps at once by weighted least squares on the torque,
 residual (T_model - T_table) / T_se with T = 2 pi R^2 tau (R: the gap's moving wall radius).
-The fit runs in the capillary units of the table (tau_0 / sigma, eta_s / (sigma t_c)) with
-tau_0 >= 0 and eta_s > 0 as bounds; it is deterministic (no random start).
+The fit runs in capillary units (tau_0 / sigma, K / (sigma t_c^n)) with tau_0 >= 0, K > 0 and
+n in [FLOW_INDEX_BOUNDS] as bounds, starting from a weighted straight line (and the
+Herschel-Bulkley fit from the Bingham one): deterministic, no random start.
 """
 
 from __future__ import annotations
@@ -22,14 +24,17 @@ from scipy.optimize import least_squares
 from granular_raft.instrument.rafts.bingham.solve import march_tables, solve_gap, uniform_faces
 from granular_raft.instrument.rafts.calibrated.table import GAPS, CalibrationTable, GapCurve
 
+LAWS = ("herschel-bulkley", "bingham")
+"""The laws a table can be fitted with (the calibrated raft's ``law`` key)."""
 FIT_BINS = 64
 """Bins across a gap in the model's march (8 midpoint sub-steps each: quadrature error of the
 wall torque below 1e-6 relative)."""
 SOLVE_REL_TOL = 1e-13
 """Shooting tolerance of the model torque: far below the finite-difference step of the fit."""
-MIN_POINTS = 2
 ETA_FLOOR = 1e-12
-"""Lower bound of eta_s / (sigma t_c): eta_s > 0 (the march divides by it)."""
+"""Lower bound of K / (sigma t_c^n): K > 0 (the march divides by it)."""
+FLOW_INDEX_BOUNDS = (0.1, 2.0)
+"""Range allowed to the fitted flow index n (shear-thinning to thickening)."""
 
 
 class FitError(ValueError):
@@ -54,12 +59,20 @@ class PointResidual:
 
 @dataclass(frozen=True)
 class FitResult:
-    """The fitted law, its standard errors and how well it meets every point."""
+    """The fitted law, its standard errors and how well it meets every point.
 
+    The law is tau = tau_0 + K gamma_dot^n; for ``law == "bingham"`` n is 1 (not fitted, SE 0)
+    and K is the surface viscosity eta_s in N s/m.
+    """
+
+    law: str
     tau_0_n_m: float
-    eta_s_n_s_m: float
+    consistency_n_sn_m: float
+    """K in N s^n / m (eta_s in N s/m for the Bingham law)."""
+    flow_index: float
     tau_0_se_n_m: float
-    eta_s_se_n_s_m: float
+    consistency_se_n_sn_m: float
+    flow_index_se: float
     residuals: tuple[PointResidual, ...]
     chi2: float
     dof: int
@@ -67,6 +80,21 @@ class FitResult:
     """Smallest and largest gamma_m t_c of the points (outside it the law is extrapolated)."""
     tau_0_at_bound: bool = False
     """True when the fit ended on tau_0 = 0 (its SE then only says how flat chi2 is there)."""
+
+    @property
+    def eta_s_n_s_m(self) -> float:
+        """eta_s (N s/m) of a Bingham fit; a Herschel-Bulkley fit has none (ValueError)."""
+        if self.law != "bingham":
+            raise ValueError(f"a {self.law} law has a consistency K in N s^n/m (n = "
+                             f"{self.flow_index:.4g}), not a surface viscosity")
+        return self.consistency_n_sn_m
+
+    @property
+    def eta_s_se_n_s_m(self) -> float:
+        """Standard error of eta_s (N s/m) of a Bingham fit."""
+        if self.law != "bingham":
+            raise ValueError(f"a {self.law} law has no surface viscosity")
+        return self.consistency_se_n_sn_m
 
     @property
     def reduced_chi2(self) -> float:
@@ -78,6 +106,10 @@ class FitResult:
         """The point with the largest |residual| in standard errors."""
         return max(self.residuals, key=lambda p: abs(p.residual_se))
 
+    def stress_n_m(self, shear_rate_1_s: float) -> float:
+        """The law's stress (N/m) at a shear rate (1/s) above yield."""
+        return self.tau_0_n_m + self.consistency_n_sn_m * abs(shear_rate_1_s) ** self.flow_index
+
     def describe(self) -> str:
         """One paragraph: the law, its SEs, the rates covered and the worst point."""
         w = self.worst
@@ -85,15 +117,22 @@ class FitResult:
         chi = (f"chi2 = {self.chi2:.3g} for {self.dof} dof" if self.dof > 0
                else f"chi2 = {self.chi2:.3g} (no dof: SEs from the table's alone)")
         bound = " (at its bound 0)" if self.tau_0_at_bound else ""
-        return (f"tau_0 = {self.tau_0_n_m:.4g} +- {self.tau_0_se_n_m:.2g} N/m{bound}, "
-                f"eta_s = {self.eta_s_n_s_m:.4g} +- {self.eta_s_se_n_s_m:.2g} N s/m, "
-                f"fitted to {len(self.residuals)} points at gamma_m t_c {low:.3g} to "
+        if self.law == "bingham":
+            law = (f"Bingham law tau_0 = {self.tau_0_n_m:.4g} +- {self.tau_0_se_n_m:.2g} N/m"
+                   f"{bound}, eta_s = {self.consistency_n_sn_m:.4g} +- "
+                   f"{self.consistency_se_n_sn_m:.2g} N s/m")
+        else:
+            law = (f"Herschel-Bulkley law tau_0 = {self.tau_0_n_m:.4g} +- "
+                   f"{self.tau_0_se_n_m:.2g} N/m{bound}, K = {self.consistency_n_sn_m:.4g} +- "
+                   f"{self.consistency_se_n_sn_m:.2g} N s^n/m, n = {self.flow_index:.4g} +- "
+                   f"{self.flow_index_se:.2g}")
+        return (f"{law}, fitted to {len(self.residuals)} points at gamma_m t_c {low:.3g} to "
                 f"{high:.3g}; {chi}; worst point: {w.gap} gap at gamma_m t_c "
                 f"{w.rate_gamma_m_t_c:.3g}, {w.residual_se:+.2f} SE ({w.residual_percent:+.2f} %)")
 
 
 class GapModel:
-    """The Bingham law's wall torque in one gap without liquid: solve_gap on uniform bins."""
+    """The law's wall torque in one gap without liquid: solve_gap on uniform bins."""
 
     def __init__(self, r_moving_m: float, r_fixed_m: float, n_bins: int = FIT_BINS) -> None:
         if not (r_moving_m > 0 and r_fixed_m > 0 and r_moving_m != r_fixed_m):
@@ -107,33 +146,52 @@ class GapModel:
         self.area_m2 = 2.0 * math.pi * r_moving_m**2
         """2 pi R^2 (m^2): wall torque per wall stress."""
 
-    def torque_n_m(self, wall_speed_rad_s: float, tau_0_n_m: float, eta_s_n_s_m: float,
-                   guess_n_m: float = 0.0) -> float:
-        """Torque (N m) the law resists a wall turning at wall_speed_rad_s with."""
+    def torque_n_m(self, wall_speed_rad_s: float, tau_0_n_m: float, consistency: float,
+                   guess_n_m: float = 0.0, flow_index: float = 1.0) -> float:
+        """Torque (N m) the law resists a wall turning at wall_speed_rad_s with
+        (``consistency``: eta_s in N s/m for n = 1, K in N s^n / m otherwise)."""
         return float(solve_gap(float(wall_speed_rad_s), self.inv_area, self.len_over_r,
-                               float(tau_0_n_m), float(eta_s_n_s_m), self.zeros, self.zeros,
-                               self.out, float(guess_n_m), self.info, SOLVE_REL_TOL))
+                               float(tau_0_n_m), float(consistency), self.zeros, self.zeros,
+                               self.out, float(guess_n_m), self.info, SOLVE_REL_TOL,
+                               float(flow_index)))
 
-    def stress_n_m(self, wall_speed_rad_s: float, tau_0_n_m: float, eta_s_n_s_m: float) -> float:
+    def stress_n_m(self, wall_speed_rad_s: float, tau_0_n_m: float, consistency: float,
+                   flow_index: float = 1.0) -> float:
         """Stress at the moving wall, T / (2 pi R^2) (N/m), as the table states it."""
-        return self.torque_n_m(wall_speed_rad_s, tau_0_n_m, eta_s_n_s_m) / self.area_m2
+        return self.torque_n_m(wall_speed_rad_s, tau_0_n_m, consistency,
+                               flow_index=flow_index) / self.area_m2
 
 
-def _points(table: CalibrationTable) -> list[tuple[str, int, GapCurve]]:
-    rows = [(gap, i, table.gaps[gap]) for gap in GAPS for i in range(len(table.gaps[gap].points))]
-    if len(rows) < MIN_POINTS:
-        raise FitError(f"the fit of tau_0 and eta_s needs at least {MIN_POINTS} points over both "
-                       f"gaps; the table has {len(rows)}")
+def _points(table: CalibrationTable, law: str,
+            gaps: tuple[str, ...]) -> list[tuple[str, int, GapCurve]]:
+    rows = [(gap, i, table.gaps[gap]) for gap in gaps for i in range(len(table.gaps[gap].points))]
+    need = _n_params(law)
+    if len(rows) < need:
+        raise FitError(f"the fit of the {law} law needs at least {need} points over both gaps; "
+                       f"the table has {len(rows)}")
     for gap, i, curve in rows:
         if not curve.points[i].tau_n_m_se > 0:
             raise FitError(f"gaps.{gap}.points[{i}].tau_n_m_se = {curve.points[i].tau_n_m_se!r}:"
                            " the weighted fit needs a standard error > 0")
+    if law == "herschel-bulkley":
+        rates = {curve.points[i].rate_gamma_m_t_c for _, i, curve in rows}
+        if len(rates) < 3:
+            raise FitError(f"the Herschel-Bulkley law's flow index needs points at 3 or more "
+                           f"rates; the table has {len(rates)} ({sorted(rates)}): calibrate "
+                           "more rates, or set the scene's raft.law to 'bingham'")
     return rows
 
 
+def _n_params(law: str) -> int:
+    if law not in LAWS:
+        raise FitError(f"unknown law {law!r}; allowed: {', '.join(LAWS)}")
+    return 3 if law == "herschel-bulkley" else 2
+
+
 def _start(table: CalibrationTable, rows: list[tuple[str, int, GapCurve]]) -> np.ndarray:
-    """Start values in capillary units: a weighted straight line tau = tau_0 + eta_s gamma_m
-    (gamma_m = R |Omega| / e, the narrow-gap estimate), kept inside the bounds."""
+    """Bingham start values in capillary units: a weighted straight line
+    tau = tau_0 + eta_s gamma_m (gamma_m = R |Omega| / e, the narrow-gap estimate), kept
+    inside the bounds."""
     rate, tau, weight = [], [], []
     for _, i, curve in rows:
         p = curve.points[i]
@@ -151,52 +209,92 @@ def _start(table: CalibrationTable, rows: list[tuple[str, int, GapCurve]]) -> np
                      max(float(eta) / (sigma * t_c), 10 * ETA_FLOOR)])
 
 
-def fit_bingham(table: CalibrationTable, n_bins: int = FIT_BINS) -> FitResult:
-    """Fit tau_0 (N/m) and eta_s (N s/m) to both gaps' points of ``table`` (see module doc).
+class _Problem:
+    """Weighted torque residuals of one table for a law's parameters in capillary units."""
 
-    Raises FitError for fewer than two points, a point without a positive SE, or points that
-    cannot separate the two parameters.
+    def __init__(self, table: CalibrationTable, rows: list[tuple[str, int, GapCurve]],
+                 n_bins: int) -> None:
+        self.rows = rows
+        self.models = {gap: GapModel(table.gaps[gap].moving_wall_radius_m,
+                                     table.gaps[gap].fixed_wall_radius_m, n_bins)
+                       for gap in GAPS}
+        self.sigma, self.t_c = table.sigma_n_m, table.capillary_time_s
+        self.speed = np.array([curve.points[i].wall_speed_rad_s for _, i, curve in rows])
+        self.t_table = np.array([self.models[gap].area_m2 * curve.points[i].tau_n_m
+                                 for gap, i, curve in rows])
+        self.t_se = np.array([self.models[gap].area_m2 * curve.points[i].tau_n_m_se
+                              for gap, i, curve in rows])
+
+    def si(self, x: np.ndarray) -> tuple[float, float, float]:
+        """(tau_0 in N/m, K in N s^n / m, n) of capillary-unit parameters [tau_0 / sigma,
+        K / (sigma t_c^n), n] (n = 1 when x has two entries)."""
+        n = float(x[2]) if x.size > 2 else 1.0
+        return float(x[0] * self.sigma), float(x[1] * self.sigma * self.t_c**n), n
+
+    def torques(self, x: np.ndarray) -> np.ndarray:
+        tau0, k, n = self.si(x)
+        return np.array([self.models[gap].torque_n_m(w, tau0, k, guess, n)
+                         for (gap, _, _), w, guess in zip(self.rows, self.speed, self.t_table,
+                                                          strict=True)])
+
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        return (self.torques(x) - self.t_table) / self.t_se
+
+    def solve(self, start: np.ndarray, lower: list[float], upper: list[float]):
+        return least_squares(self.residual, start, bounds=(lower, upper), method="trf",
+                             x_scale="jac", diff_step=1e-6, ftol=1e-13, xtol=1e-13,
+                             gtol=1e-13, max_nfev=500)
+
+
+def fit_law(table: CalibrationTable, law: str = "herschel-bulkley", n_bins: int = FIT_BINS,
+            gaps: tuple[str, ...] = GAPS) -> FitResult:
+    """Fit ``law`` (one of LAWS) to both gaps' points of ``table`` (see module doc).
+
+    Raises FitError for too few points (2 for Bingham; 3, at 3 or more rates, for
+    Herschel-Bulkley), a point without a positive SE, or points that cannot separate the
+    parameters.
     """
-    rows = _points(table)
-    models = {gap: GapModel(table.gaps[gap].moving_wall_radius_m,
-                            table.gaps[gap].fixed_wall_radius_m, n_bins) for gap in GAPS}
-    sigma, t_c = table.sigma_n_m, table.capillary_time_s
-    speed = np.array([curve.points[i].wall_speed_rad_s for _, i, curve in rows])
-    t_table = np.array([models[gap].area_m2 * curve.points[i].tau_n_m for gap, i, curve in rows])
-    t_se = np.array([models[gap].area_m2 * curve.points[i].tau_n_m_se for gap, i, curve in rows])
-
-    def model_torques(x: np.ndarray) -> np.ndarray:
-        tau0, eta = x[0] * sigma, x[1] * sigma * t_c
-        return np.array([models[gap].torque_n_m(w, tau0, eta, guess)
-                         for (gap, _, _), w, guess in zip(rows, speed, t_table, strict=True)])
-
-    def residual(x: np.ndarray) -> np.ndarray:
-        return (model_torques(x) - t_table) / t_se
-
-    fit = least_squares(residual, _start(table, rows), bounds=([0.0, ETA_FLOOR], [np.inf, np.inf]),
-                        method="trf", x_scale="jac", diff_step=1e-6, ftol=1e-13, xtol=1e-13,
-                        gtol=1e-13, max_nfev=500)
+    n_params = _n_params(law)
+    rows = _points(table, law, gaps)
+    problem = _Problem(table, rows, n_bins)
+    fit = problem.solve(_start(table, rows), [0.0, ETA_FLOOR], [np.inf, np.inf])
+    if law == "herschel-bulkley":
+        low_n, high_n = FLOW_INDEX_BOUNDS
+        fit = problem.solve(np.append(fit.x, 1.0), [0.0, ETA_FLOOR, low_n],
+                            [np.inf, np.inf, high_n])
     jac = np.asarray(fit.jac, dtype=float)
-    if np.linalg.matrix_rank(jac) < 2:
-        raise FitError("the table's points cannot separate tau_0 from eta_s (they need at "
-                       "least two different wall speeds or two gaps)")
-    res = residual(fit.x)
+    if np.linalg.matrix_rank(jac) < n_params:
+        raise FitError(f"the table's points cannot separate the {law} law's {n_params} "
+                       "parameters (they need different wall speeds, or two gaps)")
+    res = problem.residual(fit.x)
     chi2 = float(res @ res)
-    dof = len(rows) - 2
+    dof = len(rows) - n_params
     cov = np.linalg.inv(jac.T @ jac) * (chi2 / dof if dof > 0 else 1.0)
-    se = np.sqrt(np.diag(cov)) * np.array([sigma, sigma * t_c])
-    tau0, eta = float(fit.x[0] * sigma), float(fit.x[1] * sigma * t_c)
-    torques = model_torques(fit.x)
+    se_x = np.sqrt(np.diag(cov))
+    tau0, k, n = problem.si(fit.x)
+    # K = x1 sigma t_c^n: its SE carries n's through t_c^n (first order, with the covariance)
+    dk_dx = np.array([0.0, k / fit.x[1], k * math.log(problem.t_c)])[:n_params]
+    k_se = float(math.sqrt(max(dk_dx[1:] @ cov[1:, 1:] @ dk_dx[1:], 0.0)))
+    torques = problem.torques(fit.x)
     residuals = tuple(
         PointResidual(gap=gap, index=i, rate_gamma_m_t_c=curve.points[i].rate_gamma_m_t_c,
-                      wall_speed_rad_s=float(w), tau_table_n_m=curve.points[i].tau_n_m,
-                      tau_model_n_m=float(t / models[gap].area_m2), residual_se=float(r),
+                      wall_speed_rad_s=float(w),
+                      tau_table_n_m=curve.points[i].tau_n_m,
+                      tau_model_n_m=float(t / problem.models[gap].area_m2),
+                      residual_se=float(r),
                       residual_percent=(100.0 * float(t - tt) / float(tt) if tt != 0.0
                                         else math.nan))
-        for (gap, i, curve), w, t, tt, r in zip(rows, speed, torques, t_table, res,
-                                                strict=True))
+        for (gap, i, curve), w, t, tt, r in zip(rows, problem.speed, torques, problem.t_table,
+                                                res, strict=True))
     rates = [p.rate_gamma_m_t_c for p in residuals]
-    return FitResult(tau_0_n_m=tau0, eta_s_n_s_m=eta, tau_0_se_n_m=float(se[0]),
-                     eta_s_se_n_s_m=float(se[1]), residuals=residuals, chi2=chi2, dof=dof,
+    return FitResult(law=law, tau_0_n_m=tau0, consistency_n_sn_m=k, flow_index=n,
+                     tau_0_se_n_m=float(se_x[0] * problem.sigma), consistency_se_n_sn_m=k_se,
+                     flow_index_se=float(se_x[2]) if n_params > 2 else 0.0,
+                     residuals=residuals, chi2=chi2, dof=dof,
                      rate_range_gamma_m_t_c=(min(rates), max(rates)),
                      tau_0_at_bound=bool(fit.active_mask[0] != 0))
+
+
+def fit_bingham(table: CalibrationTable, n_bins: int = FIT_BINS) -> FitResult:
+    """The Bingham law's fit (:func:`fit_law` with law 'bingham')."""
+    return fit_law(table, "bingham", n_bins)

@@ -1,14 +1,14 @@
-"""The DEM-calibrated raft: a Bingham raft whose tau_0 and eta_s come from the DEM's own sectors.
+"""The DEM-calibrated raft: a yield-stress raft whose law comes from the DEM's own sectors.
 
 Scene section ``raft: {model: dem-calibrated, ...}``: every key of a DEM raft
 (:data:`~..dem.config.DEM_RAFT_FIELDS`), so that a calibrated scene states exactly the
 physics of its face-value DEM scene and shares its calibration key
-(:func:`~.table.physics_key`), plus ``stick_speed_rad_s`` (the Bingham raft's Karnopp band).
-At load the key's table is looked up (:func:`~.table.find_table`), one Bingham law is fitted
-to both gaps' flow curves (:mod:`.fit`) and the raft on the rheometer is the Bingham raft of
-that law, with its compiled fast path (:mod:`..bingham.model`). It carries no particles: a
-camera renders the synthetic raft of a constitutive model. Physics and assumptions:
-docs/calibrated-raft.md.
+(:func:`~.table.physics_key`), plus its own keys (:data:`OWN_FIELDS`: the law's form, one law
+or one per gap, the Karnopp band). At load the key's table is looked up
+(:func:`~.table.find_table`), the law is fitted to the gaps' flow curves (:mod:`.fit`) and
+the raft on the rheometer is the Bingham raft's march with that law, on its compiled fast path
+(:mod:`..bingham.model`). It carries no particles: a camera renders the synthetic raft of a
+constitutive model. Physics and assumptions: docs/calibrated-raft.md.
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ from granular_raft.instrument.flowcurve.spec import (
     moving_wall_radius_m,
 )
 from granular_raft.instrument.rafts.base import RaftCell
-from granular_raft.instrument.rafts.bingham.config import BinghamRaftConfig
+from granular_raft.instrument.rafts.bingham.config import BinghamRaftConfig, YieldLaw
 from granular_raft.instrument.rafts.bingham.model import BinghamRaft
-from granular_raft.instrument.rafts.calibrated.fit import FitError, FitResult, fit_bingham
+from granular_raft.instrument.rafts.calibrated.fit import LAWS, FitError, FitResult, fit_law
 from granular_raft.instrument.rafts.calibrated.table import (
     GAPS,
     CalibrationTable,
@@ -42,6 +42,11 @@ KEY = "dem-calibrated"
 OWN_FIELDS = (
     Field("stick_speed_rad_s", "float", 1e-6, minimum=1e-12, maximum=1e-2,
           note="rad/s; Karnopp stick band of the Bingham raft (as raft model bingham)"),
+    Field("law", "str", "bingham", choices=LAWS,
+          note="form of the fitted law: tau_0 + eta_s gamma_dot, or tau_0 + K gamma_dot^n"),
+    Field("law_per_gap", "bool", True,
+          note="fit each gap's flow curve with its own law (the DEM's two gaps are not one "
+               "local law: docs/calibrated-raft.md), or one law to both"),
 )
 """Keys of the section beyond the DEM raft's (they do not enter the calibration key)."""
 RADIUS_REL_TOL = 1e-9
@@ -56,19 +61,35 @@ class CalibrationTableProblem(ConfigError, TableError):
 
 @dataclass(frozen=True)
 class CalibratedRaftConfig:
-    """A validated calibrated raft: its DEM sectors, table, fit and the Bingham law it runs.
+    """A validated calibrated raft: its DEM sectors, table, fits and the laws it runs.
 
-    The Bingham raft's fields are repeated as properties (phi, tau_0, eta_s, ...), so that
-    code reading a constitutive raft's config (the camera, steady solvers) reads this one too.
+    ``fits`` maps each gap to the fit its law comes from (the same object for both gaps when
+    one law is fitted to both). The Bingham raft's fields are repeated as properties (phi,
+    tau_0, ...; tau_0 and the consistency of the outer gap's law, the gap the camera films), so
+    that code reading a constitutive raft's config (the camera, steady solvers) reads this one.
     """
 
     sectors: Mapping[str, DemConfig]
     key: str
     table: CalibrationTable
     table_path: str
-    fit: FitResult
+    fits: Mapping[str, FitResult]
     bingham: BinghamRaftConfig
     source: str
+
+    @property
+    def fit(self) -> FitResult:
+        """The outer gap's fit (the only one when one law is fitted to both gaps)."""
+        return self.fits["outer"]
+
+    @property
+    def per_gap(self) -> bool:
+        """True when each gap has its own fitted law."""
+        return self.fits["inner"] is not self.fits["outer"]
+
+    def law(self, gap: str) -> YieldLaw:
+        """The law of ``gap`` ("inner" or "outer") on the rheometer."""
+        return self.bingham.law(gap)
 
     @property
     def phi(self) -> float:
@@ -108,8 +129,12 @@ class CalibratedRaftConfig:
 
     def describe(self) -> str:
         """The fitted law and where it comes from, for people."""
-        return (f"dem-calibrated raft (phi = {self.phi:g}): {self.fit.describe()}; "
-                f"table {self.table_path} (key {self.key})")
+        if self.per_gap:
+            laws = "; ".join(f"{gap} gap: {self.fits[gap].describe()}" for gap in GAPS)
+        else:
+            laws = f"both gaps: {self.fit.describe()}"
+        return (f"dem-calibrated raft (phi = {self.phi:g}), {laws}; table {self.table_path} "
+                f"(key {self.key})")
 
 
 def _command_scene(scene: Mapping[str, Any], source: str) -> str:
@@ -190,21 +215,27 @@ def calibrated_config(section: Mapping[str, Any], scene: Mapping[str, Any],
     path = str(next(p for p in places if p.exists()))
     try:
         _check_matches(table, sectors, path)
-        fit = fit_bingham(table)
+        if own["law_per_gap"]:
+            fits = {gap: fit_law(table, own["law"], gaps=(gap,)) for gap in GAPS}
+        else:
+            joint = fit_law(table, own["law"])
+            fits = {gap: joint for gap in GAPS}
     except (TableError, FitError) as err:
         raise _problem(source, path, str(err), scene_name) from None
     outer = sectors["outer"]
+    laws = {gap: YieldLaw(f.tau_0_n_m, f.consistency_n_sn_m, f.flow_index)
+            for gap, f in fits.items()}
     bingham = BinghamRaftConfig(
         phi=outer.surface_fraction, sigma_n_m=outer.sigma_n_m,
-        capillary_time_s=capillary_time_s(outer), yield_stress_n_m=fit.tau_0_n_m,
-        surface_viscosity_n_s_m=fit.eta_s_n_s_m, stick_speed_rad_s=own["stick_speed_rad_s"],
-        viscosity_from_law=False)
+        capillary_time_s=capillary_time_s(outer), yield_stress_n_m=laws["outer"].yield_stress_n_m,
+        surface_viscosity_n_s_m=laws["outer"].consistency,
+        stick_speed_rad_s=own["stick_speed_rad_s"], viscosity_from_law=False, gap_laws=laws)
     return CalibratedRaftConfig(sectors=sectors, key=key, table=table, table_path=path,
-                                fit=fit, bingham=bingham, source=source)
+                                fits=fits, bingham=bingham, source=source)
 
 
 class DemCalibratedRaft(BinghamRaft):
-    """The Bingham raft of the law fitted to the scene's DEM sectors (compiled fast path)."""
+    """The Bingham raft's march with the laws fitted to the scene's DEM sectors (compiled)."""
 
     key: ClassVar[str] = KEY
     surface: ClassVar[str] = "raft"
@@ -226,9 +257,27 @@ class DemCalibratedRaft(BinghamRaft):
 
     @property
     def fit(self) -> FitResult:
-        """The fitted law: tau_0, eta_s, their SEs, rate range and residuals."""
+        """The outer gap's fitted law (both gaps' with law_per_gap false): its parameters,
+        SEs, rate range and residuals."""
         return self.config.fit
+
+    @property
+    def fits(self) -> Mapping[str, FitResult]:
+        """Each gap's fitted law."""
+        return self.config.fits
 
     def describe(self) -> str:
         return self.config.describe()
+
+    def sample(self) -> dict[str, Any]:
+        """The Bingham raft's sample, plus the table it was fitted to and each gap's fit."""
+        info = super().sample()
+        info.update(table_key=self.config.key, table_path=self.config.table_path,
+                    fits={gap: {"law": f.law, "chi2": f.chi2, "dof": f.dof,
+                                "tau_0_se_n_m": f.tau_0_se_n_m,
+                                "consistency_se": f.consistency_se_n_sn_m,
+                                "flow_index_se": f.flow_index_se,
+                                "rate_range_gamma_m_t_c": list(f.rate_range_gamma_m_t_c)}
+                          for gap, f in self.config.fits.items()})
+        return info
 

@@ -291,6 +291,12 @@ class DemRaftModel:
     def particle_count(self) -> int:
         return sum(raft.n_mobile for raft in self.sectors.values())
 
+    def sample(self) -> dict[str, Any]:
+        """The raft as this model runs it (SCENE:RAFT?): disks per gap; no closed-form yield."""
+        return {"phi": self.config.sectors["outer"].surface_fraction,
+                "disks": {gap: raft.n_mobile for gap, raft in self.sectors.items()},
+                "static_yield_torque_n_m": None, "describe": self.describe()}
+
     def describe(self) -> str:
         parts = [f"{gap}: {raft.n_mobile} disks in {raft.sector:.3g} rad"
                  for gap, raft in self.sectors.items()]

@@ -1,0 +1,131 @@
+"""The rungs of the ladder against face value: each rung's speed and its torque error at the
+audit points (docs/fidelity.md).
+
+A rung is a scene, optionally with raft keys overridden (``NAME=SCENE?key=value&key=value``,
+values read as YAML), so that one calibrated scene stands for several rungs (its law's form,
+one law or one per gap). Face value itself is the first row: its speed from the audit points'
+own sim time over wall time, its error 0.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from granular_raft.instrument.fidelity.audits import Audit
+from granular_raft.instrument.fidelity.csr import lockstep_speed, raft_share
+
+DEFAULT_STRAIN = 4.0
+"""Strain window of the audit points (``dem_rheometer.py face-value``'s default)."""
+
+
+class RungError(ValueError):
+    """A rung that cannot be built from its spec; the message says what is allowed."""
+
+
+@dataclass(frozen=True)
+class Rung:
+    """A named scene with raft overrides."""
+
+    name: str
+    scene: str
+    overrides: dict[str, Any]
+
+    @property
+    def label(self) -> str:
+        extra = "&".join(f"{k}={v}" for k, v in self.overrides.items())
+        return f"{self.scene}?{extra}" if extra else self.scene
+
+
+def parse_rung(spec: str) -> Rung:
+    """``NAME=SCENE`` or ``NAME=SCENE?key=value&...`` (raft keys; values as YAML)."""
+    name, sep, rest = spec.partition("=")
+    if not sep or not name or not rest:
+        raise RungError(f"rung {spec!r}: allowed: NAME=SCENE or NAME=SCENE?key=value&key=value")
+    scene, _, query = rest.partition("?")
+    overrides: dict[str, Any] = {}
+    for item in filter(None, query.split("&")):
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise RungError(f"rung {spec!r}: {item!r} is not key=value")
+        overrides[key] = yaml.safe_load(value)
+    return Rung(name, scene, overrides)
+
+
+def default_rungs(audit: Audit) -> list[Rung]:
+    """The calibrated twin of the audited scene, with each law the calibrated raft offers."""
+    twin = audit.scene.replace("raft-dem-", "raft-dem-calibrated-", 1)
+    return [Rung("dem-calibrated", twin, {}),
+            Rung("dem-calibrated-hb-per-gap", twin, {"law": "herschel-bulkley"}),
+            Rung("dem-calibrated-one-law", twin, {"law_per_gap": False}),
+            Rung("dem-calibrated-one-hb", twin, {"law": "herschel-bulkley",
+                                                 "law_per_gap": False})]
+
+
+def _scene_path(rung: Rung, folder: Path) -> Path | str:
+    if not rung.overrides:
+        return rung.scene
+    from granular_raft.instrument.scenes.load import load_scene
+
+    data = yaml.safe_load(load_scene(rung.scene).yaml_text)
+    data.setdefault("raft", {}).update(rung.overrides)
+    data["name"] = f"{rung.scene}-{rung.name}"
+    path = folder / f"{rung.name}.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    return path
+
+
+def face_value_row(audit: Audit) -> dict:
+    """Face value's row: its own speed, error 0."""
+    return {"rung": "dem", "scene": audit.scene,
+            "instrument_s_per_wall_s": audit.instrument_s_per_wall_s,
+            "max_rel_torque_error": 0.0,
+            "audit": [{"speed_rad_s": p.speed_rad_s, "face_value_n_m": p.raft_share_n_m,
+                       "face_value_se_n_m": p.raft_share_se_n_m, "rung_n_m": p.raft_share_n_m,
+                       "rung_se_n_m": p.raft_share_se_n_m, "rel_error": 0.0,
+                       "difference_sigma": 0.0} for p in audit.points]}
+
+
+def rung_row(rung: Rung, audit: Audit, strain: float = DEFAULT_STRAIN,
+             on_point: Callable[[str], None] | None = None) -> dict:
+    """A rung's row: its speed in lock-step and its raft share at every audit speed."""
+    with tempfile.TemporaryDirectory() as folder:
+        scene = _scene_path(rung, Path(folder))
+        checked = []
+        for p in audit.points:
+            if on_point:
+                on_point(f"{rung.name} at {p.speed_rad_s:g} rad/s")
+            mean, se = raft_share(scene, p.speed_rad_s, strain)
+            diff = mean - p.raft_share_n_m
+            checked.append({"speed_rad_s": p.speed_rad_s, "face_value_n_m": p.raft_share_n_m,
+                            "face_value_se_n_m": p.raft_share_se_n_m, "rung_n_m": mean,
+                            "rung_se_n_m": se, "rel_error": diff / p.raft_share_n_m,
+                            "difference_sigma": diff / math.hypot(se, p.raft_share_se_n_m)})
+        if on_point:
+            on_point(f"{rung.name}: speed")
+        speed = lockstep_speed(scene, audit.points[0].speed_rad_s)
+    return {"rung": rung.name, "scene": rung.label, "instrument_s_per_wall_s": speed,
+            "max_rel_torque_error": max(abs(c["rel_error"]) for c in checked),
+            "audit": checked}
+
+
+def format_table(rows: list[dict]) -> str:
+    """The rows as a plain-text table."""
+    face = rows[0]["instrument_s_per_wall_s"]
+    lines = [f"{'rung':<26} {'inst s / wall s':>15} {'speed-up':>9} {'max |error|':>11}   "
+             "audit points (Omega: rung vs face value)"]
+    for row in rows:
+        points = "; ".join(f"{c['speed_rad_s']:g} rad/s: {c['rung_n_m']:.4e} vs "
+                           f"{c['face_value_n_m']:.4e} N m ({100 * c['rel_error']:+.1f} %, "
+                           f"{c['difference_sigma']:+.1f} SE)" for c in row["audit"])
+        lines.append(f"{row['rung']:<26} {row['instrument_s_per_wall_s']:>15.3g} "
+                     f"{row['instrument_s_per_wall_s'] / face:>9.3g} "
+                     f"{100 * row['max_rel_torque_error']:>10.1f} %   {points}")
+    lines.append("scenes: " + "; ".join(f"{r['rung']} = {r['scene']}" for r in rows))
+    return "\n".join(lines)
