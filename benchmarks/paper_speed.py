@@ -34,11 +34,12 @@ def step_seconds(group: h5py.Group) -> float:
     return 0.0
 
 
-def report(path: Path, wall_s: float) -> None:
-    """Print the figures of a finished run file."""
+def report(path: Path, wall_s: float) -> dict:
+    """Print the figures of a finished run file; return them."""
     with h5py.File(path, "r") as file:
         session = json.loads(file.attrs["sessions"])[-1]
         sim = float(file.attrs["sim_time_s"])
+        points = int(file.attrs["points_completed"])
         click.echo(f"rheo run paper: {wall_s:.1f} s wall (target < 120 s), "
                    f"{sim:.0f} s of instrument time ({sim / wall_s:.0f} x real time), "
                    f"{int(file.attrs['points_completed'])} points")
@@ -57,6 +58,7 @@ def report(path: Path, wall_s: float) -> None:
                        ("client_s", "client: runner, criterion, HDF5, emulator start")):
         click.echo(f"  {label:<48} {session[key]:7.2f} s ({session[key] / inside:5.1%})")
     click.echo(f"  {int(session['requests'])} requests, {int(session['advances'])} SYST:ADV")
+    return {"wall_s": wall_s, "instrument_s": sim, "points": points, "session": session}
 
 
 @click.command()
@@ -64,7 +66,9 @@ def report(path: Path, wall_s: float) -> None:
               help="Passed on to rheo run (e.g. phis=[0.74]).")
 @click.option("--keep", type=click.Path(dir_okay=False, path_type=Path),
               help="Keep the run file here.")
-def main(assignments: tuple[str, ...], keep: Path | None) -> None:
+@click.option("--save/--no-save", "save", default=False,
+              help="Write the figures to benchmarks/results/.")
+def main(assignments: tuple[str, ...], keep: Path | None, save: bool) -> None:
     """Time `rheo run paper` and print where the time went."""
     rheo = shutil.which("rheo")
     command = [rheo] if rheo else [sys.executable, "-m", "granular_raft.protocols"]
@@ -80,7 +84,13 @@ def main(assignments: tuple[str, ...], keep: Path | None) -> None:
         if done.returncode != 0:
             raise click.ClickException(f"rheo run paper failed ({done.returncode}): "
                                        f"{done.stderr[-2000:]}")
-        report(out, wall)
+        figures = report(out, wall)
+        if save:
+            sys.path.insert(0, str(Path(__file__).resolve().parent))
+            from results_io import save_result
+
+            figures["set"] = list(assignments)
+            click.echo(f"wrote {save_result('paper-speed', figures, 'rheo run paper, timed')}")
         if keep is not None:
             keep.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(out, keep)

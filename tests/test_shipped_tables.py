@@ -20,8 +20,9 @@ from granular_raft.instrument.flowcurve.task import run_task
 from granular_raft.instrument.rafts.calibrated.table import SHIPPED, physics_key, read_table
 from granular_raft.instrument.scenes.load import load_scene
 
-SHIPPED_SCENES = {"raft-dem-calibrated-0.75"}
-"""Built-in calibrated scenes whose table ships (the others need `rheo calibrate`)."""
+SHIPPED_SCENES = {f"raft-dem-calibrated-{phi}" for phi in
+                  ("0.71", "0.74", "0.75", "0.76", "0.77", "0.79")}
+"""Built-in calibrated scenes whose table ships: every one."""
 RECHECK_SEED_OFFSET = 100
 """A seed far from the table's, so that the re-run is an independent packing."""
 
@@ -51,7 +52,7 @@ def test_a_shipped_scene_loads_with_its_table_and_a_finite_law(name: str) -> Non
 def test_a_table_point_comes_out_again_from_a_brief_fresh_run() -> None:
     """The outer gap's fastest point (the cheapest), one fresh seed, 1 + 1 strain units:
     within 3 combined standard errors of the table."""
-    raft = load_scene(sorted(SHIPPED_SCENES)[0]).raft
+    raft = load_scene("raft-dem-calibrated-0.75").raft
     table = raft.table
     point = table.gaps["outer"].points[-1]
     cfg = dataclasses.replace(raft.sectors["outer"],

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import click
 
-from granular_raft.instrument.flowcurve.options import task_length_options
+from granular_raft.instrument.flowcurve.options import checked_task_counts, task_length_options
 
 EXIT_INTERRUPTED = 130
 DEFAULT_RATES = "3e-3,1e-2,3e-2"
@@ -66,7 +66,6 @@ def calibrate(scene: str, rates: str, seeds: int, strain: float, settle_strain: 
     rerunning a killed calibration resumes it (docs/calibrate.md).
     """
     from granular_raft.instrument.calibrate import plan as P
-    from granular_raft.instrument.flowcurve import spec as S
     from granular_raft.instrument.rafts.calibrated.table import (
         SHIPPED,
         TableError,
@@ -75,14 +74,7 @@ def calibrate(scene: str, rates: str, seeds: int, strain: float, settle_strain: 
     )
     from granular_raft.instrument.validation import ConfigError
 
-    try:
-        rate_list = S.parse_rates(rates)
-    except ValueError as err:
-        raise click.BadParameter(str(err), param_hint="--rates") from None
-    for name, value, low in (("--seeds", seeds, 1), ("--blocks", blocks, S.MIN_BLOCKS),
-                             ("--workers", workers, 1)):
-        if value < low:
-            raise click.BadParameter(f"{value}: allowed {low} or more", param_hint=name)
+    rate_list = checked_task_counts(rates, seeds, blocks, workers)
     try:
         plan = P.make_plan(P.load_sectors(scene), sector, strain, settle_strain, blocks)
     except FileNotFoundError as err:

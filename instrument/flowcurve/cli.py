@@ -14,7 +14,7 @@ import sys
 
 import click
 
-from granular_raft.instrument.flowcurve.options import task_length_options
+from granular_raft.instrument.flowcurve.options import checked_task_counts, task_length_options
 
 EXIT_INTERRUPTED = 130
 SUMMARY_METHOD = ("per task: settle strain discarded, measured samples cut into n equal "
@@ -64,14 +64,7 @@ def sim_flow_curve(scene: str, rates: str, seeds: int, strain: float, settle_str
     from granular_raft.instrument.rafts.dem.scene_io import load_dem_scene
     from granular_raft.instrument.validation import ConfigError
 
-    try:
-        rate_list = S.parse_rates(rates)
-    except ValueError as err:
-        raise click.BadParameter(str(err), param_hint="--rates") from None
-    for name, value, low in (("--seeds", seeds, 1), ("--blocks", blocks, S.MIN_BLOCKS),
-                             ("--workers", workers, 1)):
-        if value < low:
-            raise click.BadParameter(f"{value} is below {low}", param_hint=name)
+    rate_list = checked_task_counts(rates, seeds, blocks, workers)
     try:
         cfg, base_seed, name = load_dem_scene(scene, gap)
         cfg = S.sector_config(cfg, sector)

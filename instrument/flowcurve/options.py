@@ -25,3 +25,19 @@ def task_length_options(strain_default: float) -> Callable:
         return command
 
     return decorate
+
+
+def checked_task_counts(rates: str, seeds: int, blocks: int, workers: int) -> list[float]:
+    """The ``--rates`` list, once ``--seeds``, ``--blocks`` and ``--workers`` are in range
+    (click.BadParameter naming the option and what is allowed otherwise)."""
+    from granular_raft.instrument.flowcurve import spec as S
+
+    try:
+        rate_list = S.parse_rates(rates)
+    except ValueError as err:
+        raise click.BadParameter(str(err), param_hint="--rates") from None
+    for name, value, low in (("--seeds", seeds, 1), ("--blocks", blocks, S.MIN_BLOCKS),
+                             ("--workers", workers, 1)):
+        if value < low:
+            raise click.BadParameter(f"{value}: allowed {low} or more", param_hint=name)
+    return rate_list

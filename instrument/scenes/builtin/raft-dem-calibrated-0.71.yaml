@@ -1,11 +1,11 @@
 # Continuum raft calibrated on the discrete-element raft at surface fraction 0.71: a Bingham law
-# fitted to the flow curves of the DEM sectors of raft-dem-0.71 (the calibration table of their
+# per gap fitted to the flow curve of that gap's DEM sector of raft-dem-0.71 (the calibration table of their
 # physics key; `rheo calibrate raft-dem-calibrated-0.71` makes it). The raft keys are those of
 # raft-dem-0.71, so that both scenes share one key (docs/calibrated-raft.md). SI units.
 name: raft-dem-calibrated-0.71
 description: >
-  Continuum (Bingham) raft at phi = 0.71, its yield stress and surface viscosity fitted to the
-  flow curves of the DEM sectors of raft-dem-0.71 (140 um polystyrene disks) stored in the
+  Continuum (Bingham) raft at phi = 0.71, each gap's yield stress and surface viscosity fitted
+  to the flow curve of that gap's DEM sector of raft-dem-0.71 (140 um polystyrene disks) stored in the
   calibration table of their physics; the camera renders the synthetic raft of a constitutive
   model.
 seed: 1
