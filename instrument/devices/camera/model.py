@@ -83,7 +83,10 @@ class Camera:
         self._next_frame_id = 0
         self._dropped = 0
         self._synthetic: SyntheticRaft | None = None
-        self._scheduled = hasattr(self._raft, "schedule_snapshots")
+        # a particle raft records its grains at the exposures' instants; a raft that can
+        # film grains but is told not to (films_particles False) gets the synthetic raft
+        self._scheduled = (hasattr(self._raft, "schedule_snapshots")
+                           and bool(getattr(self._raft, "films_particles", True)))
         self._recorded: dict[float, RaftSnapshot] = {}
         self._images = SectorImages()  # bead ids that survive the sector's seam
         if self._raft is not None and not self._scheduled:
@@ -211,6 +214,9 @@ class Camera:
         raft has recorded); return the new frames, oldest first."""
         now = self._rheometer.sim_time_s
         if self._scheduled:
+            film = getattr(self._raft, "film", None)
+            if film is not None:  # grains run only for the camera (a calibrated raft)
+                film(now, self._rheometer.true_speed_rad_s())
             for instant, snap in self._raft.take_snapshots():
                 self._recorded[float(instant)] = snap
         ready = [e for e in self._pending if self._ready(e, now)]

@@ -7,8 +7,9 @@ physics of its face-value DEM scene and shares its calibration key
 or one per gap, the Karnopp band). At load the key's table is looked up
 (:func:`~.table.find_table`), the law is fitted to the gaps' flow curves (:mod:`.fit`) and
 the raft on the rheometer is the Bingham raft's march with that law, on its compiled fast path
-(:mod:`..bingham.model`). It carries no particles: a camera renders the synthetic raft of a
-constitutive model. Physics and assumptions: docs/calibrated-raft.md.
+(:mod:`..bingham.model`). Its torque carries no particles; a camera films grains: the outer
+gap's DEM sector, built and run only while the camera acquires (:mod:`.filming`). Physics and
+assumptions: docs/calibrated-raft.md.
 """
 
 from __future__ import annotations
@@ -23,9 +24,10 @@ from granular_raft.instrument.flowcurve.spec import (
     fixed_wall_radius_m,
     moving_wall_radius_m,
 )
-from granular_raft.instrument.rafts.base import RaftCell
+from granular_raft.instrument.rafts.base import RaftCell, RaftSnapshot
 from granular_raft.instrument.rafts.bingham.config import BinghamRaftConfig, YieldLaw
 from granular_raft.instrument.rafts.bingham.model import BinghamRaft
+from granular_raft.instrument.rafts.calibrated.filming import FilmedSector
 from granular_raft.instrument.rafts.calibrated.fit import LAWS, FitError, FitResult, fit_law
 from granular_raft.instrument.rafts.calibrated.table import (
     GAPS,
@@ -47,6 +49,15 @@ OWN_FIELDS = (
     Field("law_per_gap", "bool", True,
           note="fit each gap's flow curve with its own law (the DEM's two gaps are not one "
                "local law: docs/calibrated-raft.md), or one law to both"),
+    Field("film_grains", "bool", True,
+          note="the camera films the outer gap's DEM sector, run only while it acquires "
+               "(filming.py); false: the synthetic raft of a constitutive model"),
+    Field("film_lead_in_strain", "float", 1.0, minimum=0.0, maximum=100.0,
+          note="strain units the filmed sector is sheared at the rotor's speed before its "
+               "first frame"),
+    Field("film_max_gap_s", "float", 0.05, minimum=0.0, maximum=10.0,
+          note="s; instants closer than this are filmed continuously, longer gaps are not "
+               "run through"),
 )
 """Keys of the section beyond the DEM raft's (they do not enter the calibration key)."""
 RADIUS_REL_TOL = 1e-9
@@ -76,6 +87,8 @@ class CalibratedRaftConfig:
     fits: Mapping[str, FitResult]
     bingham: BinghamRaftConfig
     source: str
+    film: Mapping[str, Any]
+    """The camera's keys: film_grains, film_lead_in_strain, film_max_gap_s."""
 
     @property
     def fit(self) -> FitResult:
@@ -230,8 +243,9 @@ def calibrated_config(section: Mapping[str, Any], scene: Mapping[str, Any],
         capillary_time_s=capillary_time_s(outer), yield_stress_n_m=laws["outer"].yield_stress_n_m,
         surface_viscosity_n_s_m=laws["outer"].consistency,
         stick_speed_rad_s=own["stick_speed_rad_s"], viscosity_from_law=False, gap_laws=laws)
+    film = {k: own[k] for k in ("film_grains", "film_lead_in_strain", "film_max_gap_s")}
     return CalibratedRaftConfig(sectors=sectors, key=key, table=table, table_path=path,
-                                fits=fits, bingham=bingham, source=source)
+                                fits=fits, bingham=bingham, source=source, film=film)
 
 
 class DemCalibratedRaft(BinghamRaft):
@@ -248,12 +262,32 @@ class DemCalibratedRaft(BinghamRaft):
     @classmethod
     def build(cls, config: CalibratedRaftConfig, cell: RaftCell, liquid_period_s: float,
               seed: int) -> DemCalibratedRaft:
-        return cls(config, cell, liquid_period_s)
+        return cls(config, cell, liquid_period_s, seed)
 
     def __init__(self, config: CalibratedRaftConfig, cell: RaftCell,
-                 liquid_period_s: float) -> None:
+                 liquid_period_s: float, seed: int = 0) -> None:
         super().__init__(config.bingham, cell, liquid_period_s)
         self.config = config  # duck-types BinghamRaftConfig (stick band, phi, diameter)
+        self.filmed = FilmedSector(config.sectors["outer"], seed,
+                                   config.film["film_lead_in_strain"],
+                                   config.film["film_max_gap_s"])
+        """The grains the camera films (built on its first acquisition)."""
+
+    @property
+    def films_particles(self) -> bool:
+        """Whether a camera films grains (the filmed sector) or a synthetic raft."""
+        return bool(self.config.film["film_grains"])
+
+    def schedule_snapshots(self, times_s: Any) -> None:
+        """The camera's exposure instants: the filmed sector records itself there."""
+        self.filmed.schedule(times_s)
+
+    def film(self, now_s: float, wall_speed_rad_s: float) -> None:
+        """Run the filmed sector through the instants up to now at the rotor's speed."""
+        self.filmed.film(now_s, wall_speed_rad_s)
+
+    def take_snapshots(self) -> list[tuple[float, RaftSnapshot]]:
+        return self.filmed.take()
 
     @property
     def fit(self) -> FitResult:
@@ -267,12 +301,13 @@ class DemCalibratedRaft(BinghamRaft):
         return self.config.fits
 
     def describe(self) -> str:
-        return self.config.describe()
+        return f"{self.config.describe()}; {self.filmed.describe()}"
 
     def sample(self) -> dict[str, Any]:
         """The Bingham raft's sample, plus the table it was fitted to and each gap's fit."""
         info = super().sample()
         info.update(table_key=self.config.key, table_path=self.config.table_path,
+                    filmed_disks=self.filmed.disks,
                     fits={gap: {"law": f.law, "chi2": f.chi2, "dof": f.dof,
                                 "tau_0_se_n_m": f.tau_0_se_n_m,
                                 "consistency_se": f.consistency_se_n_sn_m,

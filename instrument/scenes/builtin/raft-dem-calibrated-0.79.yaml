@@ -6,8 +6,8 @@ name: raft-dem-calibrated-0.79
 description: >
   Continuum (Bingham) raft at phi = 0.79, each gap's yield stress and surface viscosity fitted
   to the flow curve of that gap's DEM sector of raft-dem-0.79 (140 um polystyrene disks) stored in the
-  calibration table of their physics; the camera renders the synthetic raft of a constitutive
-  model.
+  calibration table of their physics; the camera films grains, the outer gap's DEM
+  sector run only while it acquires.
 seed: 1
 geometry:
   cylinder_radius_m: 0.030          # paper: mean radius of the measuring cylinder

@@ -1,0 +1,90 @@
+"""A calibrated raft's camera films grains: the outer gap's DEM sector, run only while the
+camera acquires, sheared at the rotor's speed (instrument/rafts/calibrated/filming.py)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_raft_calibrated import (  # tests/test_raft_calibrated.py
+    physics_key,
+    scene_data,
+    sectors_of,
+    table_for,
+    write_scene,
+    write_table,
+)
+
+from granular_raft.instrument.emulator import Emulator
+from granular_raft.instrument.rafts.calibrated import table as table_module
+
+SPEED_RAD_S = 2.0
+SECTOR_RAD = 0.1
+"""A small sector (about 650 disks) keeps the test short; the key ignores the angle."""
+
+
+@pytest.fixture
+def calibrated(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    """A calibrated scene with a synthetic table in a fresh cache; ``make(**raft)`` writes
+    it with raft keys overridden."""
+    monkeypatch.setenv("GRANULAR_RAFT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(table_module, "SHIPPED", tmp_path / "shipped")
+
+    def make(**raft) -> Path:
+        data = scene_data()
+        data["raft"].update(sector_angle_rad=SECTOR_RAD, film_lead_in_strain=0.05, **raft)
+        sectors = sectors_of(tmp_path, data)
+        key = physics_key(sectors)
+        write_table(table_for(sectors, key), tmp_path / "cache" / "calibration" / f"{key}.json")
+        return write_scene(tmp_path / "calibrated.yaml", data)
+
+    return make
+
+
+def spin(emu: Emulator, seconds: float) -> None:
+    rheo = emu.rheometer
+    rheo.set_mode("CSR")
+    rheo.set_motor(True)
+    rheo.set_speed_setpoint(SPEED_RAD_S)
+    emu.process(seconds)
+
+
+def test_the_camera_films_grains_sheared_at_the_rotors_speed(calibrated) -> None:
+    emu = Emulator(calibrated())
+    spin(emu, 1.0)
+    assert emu.raft.filmed.raft is None  # no acquisition, no grains: only the laws ran
+    camera = emu.device("camera")
+    camera.set_pair_mode(True)
+    camera.set_acquisition(True)
+    frames = emu.process(0.003)["camera"]
+    assert emu.raft.filmed.disks > 500
+    first, second = frames[0], frames[1]
+    assert first.meta["pair"]["index"] == 0 and second.meta["pair"]["index"] == 1
+    a, b = first.truth[0], second.truth[0]
+    assert a.x.size > 500 and b.x.size > 500  # grains in view (images enter and leave it)
+    common, ia, ib = np.intersect1d(a.ids, b.ids, return_indices=True)
+    assert common.size > 300
+    r = np.hypot(a.x[ia], a.y[ia])
+    turned = np.angle(np.exp(1j * (np.arctan2(b.y[ib], b.x[ib]) - np.arctan2(a.y[ia], a.x[ia]))))
+    interval = second.meta["sim_time_s"] - first.meta["sim_time_s"]
+    omega = turned / interval
+    moving, fixed = first.meta["moving_wall_radius_m"], first.meta["fixed_wall_radius_m"]
+    s = (r - moving) / (fixed - moving)
+    near_cylinder = omega[s < 0.15].mean()
+    near_cup = omega[s > 0.85].mean()
+    # the DEM's flow: grains at the turning cylinder follow it, those at the cup do not
+    assert near_cylinder > 0.5 * SPEED_RAD_S
+    assert near_cup < 0.5 * near_cylinder
+    assert math.isfinite(float(first.pixels.mean())) and first.pixels.std() > 0
+
+
+def test_a_scene_that_films_no_grains_gets_the_synthetic_raft(calibrated) -> None:
+    emu = Emulator(calibrated(film_grains=False))
+    spin(emu, 0.5)
+    camera = emu.device("camera")
+    camera.set_acquisition(True)
+    frames = emu.process(0.05)["camera"]
+    assert frames and frames[0].truth[0].x.size > 0  # the synthetic raft's beads
+    assert emu.raft.filmed.raft is None
