@@ -88,3 +88,23 @@ def test_a_scene_that_films_no_grains_gets_the_synthetic_raft(calibrated) -> Non
     frames = emu.process(0.05)["camera"]
     assert frames and frames[0].truth[0].x.size > 0  # the synthetic raft's beads
     assert emu.raft.filmed.raft is None
+
+
+def test_a_lead_in_is_run_at_each_new_speed_and_cut_for_a_creeping_rotor(
+        calibrated, monkeypatch: pytest.MonkeyPatch) -> None:
+    from granular_raft.instrument.rafts.calibrated import filming
+
+    monkeypatch.setattr(filming, "LEAD_IN_MAX_S", 2e-3)
+    emu = Emulator(calibrated())
+    sector = emu.raft.filmed
+    sector.schedule([0.5])
+    sector.film(0.5, 1e-6)  # one strain unit at 1e-6 rad/s would be 1.5e5 s of DEM
+    assert sector.lead_ins == 1 and sector.lead_in_s == pytest.approx(2e-3)
+    sector.schedule([0.6])
+    sector.film(0.6, 1.02e-6)  # within 5 %: the same steady state, no new lead-in
+    assert sector.lead_ins == 1
+    sector.schedule([0.7])
+    sector.film(0.7, 5.0)  # a new speed: a new lead-in, 0.05 strain at 5 rad/s (1.5 ms)
+    assert sector.lead_ins == 2
+    assert sector.lead_in_s == pytest.approx(2e-3 + 0.05 * 0.0045 / (0.030 * 5.0), rel=1e-6)
+    assert [t for t, _ in sector.take()] == [0.5, 0.6, 0.7]

@@ -3,7 +3,7 @@ camera acquires.
 
 The calibrated raft's torque comes from its laws (cheap); what the camera films must be
 grains. When the camera first asks for exposure instants, the outer gap's DEM sector of the
-scene (the physics its table was measured with, at the scene's own sector angle) is built,
+scene (the physics and the sector angle its table was measured with) is built,
 its packing from the disk cache, and sheared by ``lead_in_strain`` strain units at the
 rotor's present speed, so that the first frame shows a flowing raft and not a packing at
 rest; so again whenever the rotor's speed has changed by more than SPEED_CHANGE since the
@@ -35,6 +35,11 @@ MIN_SPEED_RAD_S = 1e-9
 """Below this the lead-in has no strain to run (a rotor at rest)."""
 SPEED_CHANGE = 0.05
 """Relative change of the rotor's speed that makes the sector run a new lead-in."""
+LEAD_IN_MAX_S = 0.2
+"""Longest lead-in (s of sim time): a creeping rotor would ask for hours of DEM for one
+strain unit, so a lead-in is cut here (at 1 rad/s a strain unit is 0.15 s; at 0.3 rad/s
+the cut leaves 0.4 strain units). It runs inside one SYST:ADV: 0.2 s of a 1,000-disk sector
+is about a minute of this host, inside a client's advance timeout."""
 
 
 class FilmedSector:
@@ -104,7 +109,7 @@ class FilmedSector:
         """Shear lead_in_strain strain units at ``omega`` (nothing at rest)."""
         rate = moving_wall_radius_m(self.cfg) * abs(omega) / self.cfg.gap_width_m
         if self.lead_in_strain > 0 and abs(omega) > MIN_SPEED_RAD_S:
-            seconds = self.lead_in_strain / rate
+            seconds = min(self.lead_in_strain / rate, LEAD_IN_MAX_S)
             self.raft.advance(seconds, omega, flow)
             self.lead_in_s += seconds
             self.lead_ins += 1

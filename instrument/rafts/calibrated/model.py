@@ -14,6 +14,7 @@ assumptions: docs/calibrated-raft.md.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -268,7 +269,12 @@ class DemCalibratedRaft(BinghamRaft):
                  liquid_period_s: float, seed: int = 0) -> None:
         super().__init__(config.bingham, cell, liquid_period_s)
         self.config = config  # duck-types BinghamRaftConfig (stick band, phi, diameter)
-        self.filmed = FilmedSector(config.sectors["outer"], seed,
+        outer = config.sectors["outer"]
+        angles = config.table.run.get("sector_angle_rad", {})
+        filmed_cfg = dataclasses.replace(  # the table's sector (its physics, fewer disks)
+            outer, sector_angle_rad=float(angles.get("outer", outer.sector_angle_rad))
+            if isinstance(angles, dict) else outer.sector_angle_rad)
+        self.filmed = FilmedSector(filmed_cfg, seed,
                                    config.film["film_lead_in_strain"],
                                    config.film["film_max_gap_s"])
         """The grains the camera films (built on its first acquisition)."""
