@@ -126,6 +126,25 @@ def render_again(camera, truth, shift_px: tuple[float, float], seed: list[int],
                     np.random.default_rng(seed))
 
 
+def with_pixel_size(scene: str, pixel_size_m: float) -> str:
+    """A scene file (in a temporary folder) of ``scene`` whose camera has ``pixel_size_m``
+    and the same field of view (width and height in pixels scaled)."""
+    import tempfile
+
+    import yaml
+
+    from granular_raft.instrument.scenes.load import resolve_scene_text
+
+    data = yaml.safe_load(resolve_scene_text(scene)[1])
+    cam = data["camera"]
+    scale = float(cam["pixel_size_m"]) / pixel_size_m
+    cam.update(pixel_size_m=pixel_size_m, width_px=int(round(cam["width_px"] * scale)),
+               height_px=int(round(cam["height_px"] * scale)))
+    path = Path(tempfile.mkdtemp()) / f"{Path(scene).stem}-px.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
 @click.command()
 @click.option("--scene", default="raft-dem-0.75", show_default=True)
 @click.option("--pairs", default=12, show_default=True, help="frame pairs filmed")
@@ -138,9 +157,12 @@ def render_again(camera, truth, shift_px: tuple[float, float], seed: list[int],
 @click.option("--frames", "frames_file", type=click.Path(dir_okay=False), default=None,
               help="pickle of the filmed frames: read if it exists, else written (to vary "
                    "the analysis without filming again)")
+@click.option("--pixel-size", "pixel_size_m", type=float, default=None,
+              help="camera pixel size at the object (m) instead of the scene's, the field of "
+                   "view kept (the error against pixels per bead)")
 @click.option("--save/--no-save", "keep", default=False)
 def main(scene: str, pairs: int, omega: float, interval: float, rate: float, settle: float,
-         windows: str, frames_file: str | None, keep: bool) -> None:
+         windows: str, frames_file: str | None, pixel_size_m: float | None, keep: bool) -> None:
     from granular_raft.instrument import jit_cache
 
     jit_cache.refresh()
@@ -149,13 +171,15 @@ def main(scene: str, pairs: int, omega: float, interval: float, rate: float, set
     from granular_raft.instrument.server.commands import handle
     from granular_raft.instrument.server.state import ServerState
     from granular_raft.protocols.analysis.imaging import PivSettings, piv_pair
+    from granular_raft.protocols.analysis.imaging.guess import field_guess
     from granular_raft.protocols.analysis.imaging.ptv import (
         bead_noise_variance,
         bead_profile,
         track_pair,
     )
 
-    emu, state, clock = Emulator(scene), ServerState(), Clock()
+    emu = Emulator(scene if pixel_size_m is None else with_pixel_size(scene, pixel_size_m))
+    state, clock = ServerState(), Clock()
 
     def ask(line: str):
         reply = handle(emu, clock, line, state)
@@ -225,7 +249,8 @@ def main(scene: str, pairs: int, omega: float, interval: float, rate: float, set
         shift_errors.append(got - shift[None, :])
         # per-grain tracking of the same pairs, its static pairs and the beads' own truth
         start = time.perf_counter()
-        ptv_tracks.append(track_pair(a.pixels, b.pixels, a.meta, b.meta))
+        ptv_tracks.append(track_pair(a.pixels, b.pixels, a.meta, b.meta,
+                                     guess=field_guess(field)))  # as the acquire step
         ptv_s += time.perf_counter() - start
         small_turn = 0.37 * camera.view.pixel_size_m / camera.view.centre_radius_m
         ptv_static.append(track_pair(a.pixels, render_again(camera, a.truth, (0.0, 0.0),
@@ -300,7 +325,7 @@ def main(scene: str, pairs: int, omega: float, interval: float, rate: float, set
     click.echo(f"T(s): median relative error {100 * t_error:.1f} % over {fluctuating.sum()} "
                "window rows above 4x the noise floor")
     click.echo(f"per-grain tracking: {found.mean():.0f} beads located per frame, "
-               f"{linked.mean():.0f} linked per pair (truth "
+               f"{linked.mean():.0f} tracked per pair (truth "
                f"{figures['ptv_beads_in_truth_per_pair']:.0f}); noise "
                f"{figures['ptv_noise_displacement_rms_px']:.4f} px rms")
     click.echo(f"  v_theta(s): largest error {100 * ptv_profile_error:.2f} % of the wall speed; "
@@ -312,13 +337,16 @@ def main(scene: str, pairs: int, omega: float, interval: float, rate: float, set
                f"{figures['pairs_analysed_per_s']:.2f} pairs analysed/s (PIV), "
                f"{figures['ptv_pairs_per_s']:.2f} (tracking)")
     if keep:
+        figures["pixel_size_m"] = camera.view.pixel_size_m
+        figures["px_per_bead"] = 140e-6 / camera.view.pixel_size_m
         out = save_result(
             "imaging-accuracy", figures,
             "bias/random: a known rigid shift of the filmed grains; PIV profile and T: "
             "window-averaged bead displacements; tracking: the beads' own, binned alike",
             f"python benchmarks/imaging_accuracy.py --scene {scene} --pairs {pairs} "
             f"--speed {omega} --interval {interval} --rate {rate} --settle {settle} "
-            f"--windows {windows}")
+            f"--windows {windows}"
+            + ("" if pixel_size_m is None else f" --pixel-size {pixel_size_m}"))
         click.echo(f"wrote {out}")
 
 

@@ -1,14 +1,17 @@
 """The ``acquire`` step, the run file's acquisitions, the ``imaging`` procedure and its report.
 
 On the Bingham scene (fast): the step stores what it should (frames, headers, PIV fields,
-attributes), the profile from the stored fields agrees with the raft's own velocity field
-(the camera's ground truth, CAM:TRUTH?), and ``rheo run imaging`` on a short setting gives a
-file from which ``rheo report`` draws the six imaging figures with finite data.
+tracked beads, attributes), the profiles from the stored fields and from the stored beads
+agree with the raft's own velocity field (the camera's ground truth, CAM:TRUTH?), the report
+adds the per-grain tracking to fig. 2b, 4a and the summary, and ``rheo run imaging`` on a
+short setting gives a file from which ``rheo report`` draws the six imaging figures with
+finite data.
 """
 
 from __future__ import annotations
 
 import json
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -20,13 +23,18 @@ from click.testing import CliRunner
 from granular_raft.drivers import Rheometer
 from granular_raft.drivers.camera import Camera
 from granular_raft.protocols.analysis import imaging as im
+from granular_raft.protocols.analysis.imaging.geometry import frame_geometry
 from granular_raft.protocols.analysis.imaging.piv import VectorField
+from granular_raft.protocols.analysis.imaging.ptv import BeadTracks, bead_profile
 from granular_raft.protocols.cli.main import main
 from granular_raft.protocols.errors import ProcedureError
 from granular_raft.protocols.measure.acquisition import pair_interval
 from granular_raft.protocols.procedure.load import load_procedure, parse_procedure
+from granular_raft.protocols.report import imaging_figures
+from granular_raft.protocols.report.imaging import bead_edges, imaging_markdown, imaging_view
 from granular_raft.protocols.run.launcher import EmbeddedEmulator
 from granular_raft.protocols.run.runner import Runner
+from granular_raft.protocols.steps.acquire import TRACK_MAX_DISPLACEMENT_PX
 from granular_raft.protocols.storage import metadata
 from granular_raft.protocols.storage.frames import (
     acquisitions,
@@ -110,6 +118,40 @@ def test_an_acquisition_reads_back_as_written(tmp_path: Path) -> None:
         assert (got.dt_s, got.time_s, got.passes, got.frame_ids) == \
             (want.dt_s, want.time_s, want.passes, want.frame_ids)
         assert got.metadata == want.metadata and got.window == 32 and got.step == 16
+    assert acq.tracks == [] and acq.attrs["n_tracked_pairs"] == 0      # no ptv group
+
+
+def _tracks(k: int, n: int) -> BeadTracks:
+    rng = np.random.default_rng(100 + k)
+    col, row, dcol, drow = (rng.normal(100, 30, n) for _ in range(4))
+    meta = {"roi": [0, 0, 256, 192], "cell_from_pixel": [[0, 3e-5, 0.03 + 1e-6 * k],
+            [3e-5, 0, 0]], "moving_wall_radius_m": 0.03, "fixed_wall_radius_m": 0.0345}
+    return BeadTracks(col=col, row=row, dcol=dcol, drow=drow, dt_s=0.01 * (k + 1),
+                      time_s=2.0 + k, geometry=frame_geometry(meta), found=(n + 3, n + k))
+
+
+def test_tracked_beads_read_back_as_written(tmp_path: Path) -> None:
+    """Every pair's beads (one pair without any) and its geometry, as written; per bead
+    datasets end to end, gzip-compressed and checksummed."""
+    fields = [_field(k) for k in range(3)]
+    tracks = [_tracks(0, 40), _tracks(1, 0), _tracks(2, 25)]
+    with h5py.File(tmp_path / "t.h5", "w") as file:
+        write_acquisition(file, "0001", {"point": 1, "static": False}, [], fields,
+                          np.zeros((0, 4)), tracks=tracks)
+    with h5py.File(tmp_path / "t.h5", "r") as file:
+        (acq,) = acquisitions(file)
+        ptv = file["acquisitions/0001/ptv"]
+        assert ptv["col"].shape == (65,) and ptv["col"].dtype == np.float64
+        assert ptv["drow"].compression == "gzip" and ptv["drow"].fletcher32
+        assert ptv["col"].attrs["unit"] == "px" and ptv["dt_s"].attrs["unit"] == "s"
+        np.testing.assert_array_equal(ptv["pair"][()], [0] * 40 + [2] * 25)
+    assert acq.attrs["n_tracked_pairs"] == 3 and len(acq.tracks) == 3
+    for got, want in zip(acq.tracks, tracks, strict=True):
+        for key in ("col", "row", "dcol", "drow"):
+            np.testing.assert_array_equal(getattr(got, key), getattr(want, key))
+        assert (got.dt_s, got.time_s, got.found) == (want.dt_s, want.time_s, want.found)
+        assert got.geometry == want.geometry
+    assert acq.tracks[1].col.size == 0 and acq.tracks[0].geometry != acq.tracks[2].geometry
 
 
 def test_acquire_settings_are_checked() -> None:
@@ -194,6 +236,97 @@ def test_the_profile_from_the_stored_fields_is_the_rafts_own(
     assert v_m == pytest.approx(wall, rel=0.01)          # the raft does not slip
 
 
+def _own_velocity(truth: np.ndarray, radius: float,
+                  gap: float) -> tuple[np.ndarray, np.ndarray]:
+    """(s, v_theta) of the camera's ground-truth beads."""
+    x, y, vx, vy = truth[:, 2], truth[:, 3], truth[:, 4], truth[:, 5]
+    r = np.hypot(x, y)
+    return (r - radius) / gap, (x * vy - y * vx) / r
+
+
+def test_the_step_tracks_the_beads_of_every_pair_and_they_follow_the_raft(
+        filmed: tuple[Path, np.ndarray]) -> None:
+    """Tracking on (the default): each pair's beads are stored and bead_profile of the stored
+    beads gives the raft's own v_theta(s) within 1 % of R Omega in every bin (0.25 % seen;
+    each bin's standard error ~0.2 %). The PIV guess starts the search of each bead at 3 px
+    per pair (3 px search radius): over 75 % of the located beads are tracked."""
+    out, truth = filmed
+    with h5py.File(out, "r") as file:
+        rest, moving = acquisitions(file)
+        ptv = file["acquisitions/0000/ptv"]
+        assert ptv["pair"].shape == ptv["col"].shape and ptv["found_a"].shape == (3,)
+        settings = json.loads(file["acquisitions/0000"].attrs["ptv_settings"])
+    assert settings == {"max_displacement_px": TRACK_MAX_DISPLACEMENT_PX, "guess": "piv"}
+    assert len(rest.tracks) == 2 and len(moving.tracks) == 3
+    for tracks, fld in zip(moving.tracks, moving.fields, strict=True):
+        assert tracks.col.size > 0.75 * tracks.found[0]
+        assert (tracks.dt_s, tracks.time_s) == pytest.approx((fld.dt_s, fld.time_s))
+        assert tracks.geometry == fld.geometry
+    radius = moving.tracks[0].geometry.moving_wall_radius_m
+    gap = moving.tracks[0].geometry.gap_m
+    wall = radius * moving.attrs["omega_rad_s"]
+    profile = bead_profile(moving.tracks, bead_edges(moving.tracks))
+    s, v_theta = _own_velocity(truth, radius, gap)
+    assert profile.counts.size == 16 and np.all(profile.counts > 50)
+    for k, s_bin in enumerate(profile.s):
+        near = np.abs(s - s_bin) < 0.05
+        own = np.polyval(np.polyfit(s[near], v_theta[near], 1), s_bin)
+        assert abs(profile.v_theta_m_s[k] - own) < 0.01 * wall, (s_bin, k)
+
+
+def test_the_report_adds_the_per_grain_tracking(filmed: tuple[Path, np.ndarray]) -> None:
+    """imaging_view reduces the stored beads (the rest pairs' tracking noise subtracted);
+    the summary gets the tracking's table; fig. 2b and 4a draw it beside PIV."""
+    out, _ = filmed
+    with h5py.File(out, "r") as file:
+        view = imaging_view(file, "/", None)
+    (step,) = view.steps
+    assert step.ptv is not None and view.ptv_noise_m2 is not None and view.ptv_noise_m2 > 0
+    assert np.all(step.ptv.noise_m2_s2 > 0)
+    np.testing.assert_allclose(step.ptv.t_m2_s2, step.ptv.raw_m2_s2 - step.ptv.noise_m2_s2)
+    # every bead in view (~900) but those cut by the frame's edges or the walls
+    assert 700 < step.beads_per_pair < 1000
+    assert not any("tracked pairs of the raft at rest" in note for note in view.notes)
+    text = imaging_markdown(view, [])
+    assert "Per-grain tracking of the same pairs" in text
+    section = text.split("Per-grain tracking of the same pairs")[1].split("Statistical")[0]
+    header, _, row = [line for line in section.splitlines() if line.startswith("|")]
+    cells = [cell.strip() for cell in row.split("|")[1:-1]]
+    assert len(cells) == header.count("|") - 1 == 9
+    assert all(cell not in ("", "-", "nan") for cell in cells), row
+    v_1 = float(cells[4].split(" ± ")[0])             # v_1/(R Omega) next to the wall
+    assert v_1 == pytest.approx(1.0 - float(cells[3]), abs=0.02)   # ~ linear profile
+    for make in (imaging_figures.fig2b, imaging_figures.fig4a):
+        fig = make(view)
+        labels = [text.get_text() for text in fig.axes[0].get_legend().get_texts()]
+        assert "PIV" in labels and "per-grain tracking" in labels, labels
+        imaging_figures.plt.close(fig)
+    # without the beads nothing of the tracking is said or drawn
+    for plain in view.steps:
+        plain.ptv = None
+    assert "Per-grain tracking" not in imaging_markdown(view, [])
+    fig = imaging_figures.fig2b(view)
+    assert "per-grain tracking" not in [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    imaging_figures.plt.close(fig)
+
+
+def test_without_tracked_pairs_at_rest_the_tracking_floor_is_zero_and_said(
+        filmed: tuple[Path, np.ndarray], tmp_path: Path) -> None:
+    out, _ = filmed
+    copy = tmp_path / "no-rest-tracks.h5"
+    shutil.copyfile(out, copy)
+    with h5py.File(copy, "r+") as file:
+        del file["acquisitions/rest/ptv"]
+        view = imaging_view(file, "/", None)
+    (step,) = view.steps
+    assert view.ptv_noise_m2 == 0.0 and step.ptv is not None
+    assert np.all(step.ptv.noise_m2_s2 == 0.0)
+    np.testing.assert_array_equal(step.ptv.t_m2_s2, step.ptv.raw_m2_s2)
+    assert any("no tracked pairs of the raft at rest" in note for note in view.notes)
+    text = imaging_markdown(view, [])
+    assert "no noise floor subtracted" in text and "- no tracked pairs of the raft" in text
+
+
 def test_the_imaging_procedure_runs_and_the_report_draws_its_six_figures(
         tmp_path: Path) -> None:
     out = tmp_path / "imaging.h5"
@@ -218,6 +351,8 @@ def test_the_imaging_procedure_runs_and_the_report_draws_its_six_figures(
     assert "## Imaging: phi_0.74/torque-steps" in summary
     assert "absent by construction" in summary and "bootstrap over pairs" in summary
     assert "I_c* = 2e-4" in summary and "beta = 1.25" in summary
+    assert "Per-grain tracking of the same pairs" in summary      # tracking: on by default
+    assert "no tracked pairs of the raft at rest" not in summary
     section = summary.split("## Imaging")[1]
     rows = [line for line in section.splitlines() if line.startswith(("| 0 |", "| 1 |"))]
     for row in rows[:2]:          # the table per torque: M, Omega, tau, pairs, ..., delta, A

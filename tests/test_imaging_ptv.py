@@ -31,33 +31,54 @@ def test_the_diameter_is_the_odd_pixel_count_of_a_bead(scene) -> None:
     assert bead_diameter_px(scene.meta(0.0, 0)) == 5  # 140 um at 30 um per pixel: 4.7 px
 
 
-def test_a_rigid_turn_is_tracked_bead_by_bead_within_three_hundredths_of_a_pixel(scene) -> None:
-    """The raft turned rigidly by 1.3 px at mid-gap: every bin's mean azimuthal displacement
-    within 0.03 px of the imposed one (the centroids' pixel locking on these sharp 8-bit
-    beads: 0.004 to 0.024 px, always short); the noise floor of beads that move (a rigid turn
-    of 0.48 px) is above that of a raft at rest (whose locking errors cancel) and both are a
-    fraction of a pixel.
-    (On the DEM raft's frames, with a localised profile, benchmarks/imaging_accuracy.py
-    compares the tracked profile with the grains' own.)"""
+def _rigid(scene, refine: bool):
+    """Tracks of a rigid turn of 1.3 px at mid-gap, and the noise floors at rest and of a
+    turn of 0.48 px (m^2)."""
     rng = np.random.default_rng(5)
     r_mid = scene.radius_m + scene.gap_m / 2
     turn = 1.3 * scene.pixel_m / r_mid  # rad
-    tracks = [track_pair(*_pair(scene, rng, turn)) for _ in range(3)]
-    at_rest = bead_noise_variance([track_pair(*_pair(scene, rng, 0.0)) for _ in range(2)])
-    noise = bead_noise_variance([track_pair(*_pair(scene, rng, 0.37 * turn))
-                                 for _ in range(2)])  # the floor of beads that move
-    assert 0.0 < np.sqrt(at_rest) < np.sqrt(noise) < 0.3 * scene.pixel_m  # 8-bit, 4.7 px
+    tracks = [track_pair(*_pair(scene, rng, turn), refine=refine) for _ in range(3)]
+    at_rest = bead_noise_variance([track_pair(*_pair(scene, rng, 0.0), refine=refine)
+                                   for _ in range(2)])
+    moving = bead_noise_variance([track_pair(*_pair(scene, rng, 0.37 * turn), refine=refine)
+                                  for _ in range(2)])
+    return turn, tracks, at_rest, moving
+
+
+@pytest.fixture(scope="module")
+def refined(scene):
+    return _rigid(scene, refine=True)
+
+
+def test_a_rigid_turn_is_tracked_bead_by_bead_within_a_hundredth_of_a_pixel(scene,
+                                                                          refined) -> None:
+    """The raft turned rigidly by 1.3 px at mid-gap: every bin's mean azimuthal displacement
+    within 0.01 px of the imposed one (measured: 0.0009 to 0.0059 px, the largest in the bin
+    at the moving wall's edge); the image match has no pixel locking, so the floor of beads
+    that move (a turn of 0.48 px) is that of a raft at rest within 30 % (measured 0.035 and
+    0.030 px rms), a small fraction of a pixel.
+    (On the DEM raft's frames, with a localised profile, benchmarks/imaging_accuracy.py
+    compares the tracked profile with the grains' own.)"""
+    turn, tracks, at_rest, moving = refined
+    assert 0.0 < np.sqrt(at_rest) < 0.05 * scene.pixel_m
+    assert abs(np.sqrt(moving / at_rest) - 1.0) < 0.3
     edges = np.linspace(0.0, 1.0, 6)
-    profile = bead_profile(tracks, edges, noise_m2=noise)
+    profile = bead_profile(tracks, edges, noise_m2=moving)
     r = scene.radius_m + profile.s * scene.gap_m
     expected_px = turn * r / scene.pixel_m
     got_px = profile.v_theta_m_s * DT_S / scene.pixel_m
     assert np.all(profile.counts > 150)
-    assert np.abs(got_px - expected_px).max() < 0.03, got_px - expected_px
-    # a rigid turn has no fluctuations: away from the walls |T| stays below the floor, which
-    # depends on the sub-pixel part of the displacement (0.48 px here against 1.3 px);
-    # next to the moving wall's edge the beads cut by it track worse
-    assert np.all(np.abs(profile.t_m2_s2[1:]) < profile.noise_m2_s2[1:])
+    assert np.abs(got_px - expected_px).max() < 0.01, got_px - expected_px
+    # a rigid turn has no fluctuations: T stays below the floor in every bin
+    assert np.all(np.abs(profile.t_m2_s2) < profile.noise_m2_s2)
+
+
+def test_matching_the_image_beats_the_centroids_by_a_factor_five(scene, refined) -> None:
+    """Without the refinement the displacement is the difference of trackpy's centroids,
+    whose pixel locking makes the floor of moving beads several times that of the image
+    match (measured 0.28 px rms against 0.035)."""
+    _, _, _, centroids = _rigid(scene, refine=False)
+    assert np.sqrt(centroids) > 5.0 * np.sqrt(refined[3])
 
 
 def test_a_pair_in_the_wrong_order_is_refused(scene) -> None:

@@ -5,11 +5,13 @@
 #      floor; then torque steps as in paper.yaml (multiples of the static yield torque), each
 #      held until Omega is steady and averaged, then filmed: `pairs` frame pairs at that steady
 #      state, the pair interval chosen to move the raft at the moving wall by target_px pixels;
-#      the PIV field of every pair goes to the run file (and the frames, with keep_frames);
+#      the PIV field of every pair goes to the run file, with tracking its beads tracked one
+#      by one (the PIV field as the guess of their motion), and the frames with keep_frames;
 #   3. the blank at each Omega_inf reached and the paper's reduction (tau per torque step).
 # `rheo report RUN.h5` draws fig. 2b (v(s)) and 4a-e (T(s), T^1/2 against I_c, delta against
-# tau, the strain PDFs) next to the paper's values. On a constitutive (Bingham) raft the synthetic
-# texture has no fluctuations: T and the strain PDFs' widths are then the PIV noise only.
+# tau, the strain PDFs) next to the paper's values, v(s) and T(s) from PIV and, with tracking,
+# from the tracked beads beside. On a constitutive (Bingham) raft the synthetic texture has no
+# fluctuations: T and the strain PDFs' widths are then the PIV (tracking) noise only.
 name: imaging
 description: >-
   The paper's velocity fields for one surface fraction: pre-shear, the raft filmed at rest,
@@ -40,6 +42,7 @@ parameters:
   max_interval_s: 1.0                     # longest pair interval (s): the camera's limit
   frame_rate_hz: 10.0                     # pairs per second of instrument time
   keep_frames: true                       # store the frames as well as the PIV fields
+  tracking: true                          # track the beads of every pair too (per-grain)
   blank_tolerance: 0.005                  # M_f steady: relative drift over the window
   blank_abs_tolerance_n_m: 2.0e-9         # ... or an absolute one (torque noise floor)
   blank_window_s: 10.0
@@ -86,6 +89,7 @@ steps:
             max_interval_s: $max_interval_s
             frame_rate_hz: $frame_rate_hz
             keep_frames: $keep_frames
+            tracking: $tracking
         - motor: off
         - load: {scene: $blank_scene}
         - reset:

@@ -4,20 +4,32 @@ Every step group with acquisitions (an ``acquire`` step, protocols/storage/frame
 reduced from its stored PIV fields (protocols/analysis/imaging/series.py): per torque step
 v(s) with the fit of the paper's profile, T(s) with the noise floor of the pairs at rest,
 gamma_l and I_c on the same bins, the strain PDFs at s = 0.1 and 0.5, and the bootstrap errors
-of T and of the PDFs against the number of pairs. The stress tau of each step is the run's
-reduction (M - M_f)/(4 pi R^2) where the run has one (a blank), else M/(4 pi R^2) (said so).
-The figures are drawn by report/imaging_figures.py.
+of T and of the PDFs against the number of pairs. Where the acquisitions hold tracked beads
+(``tracking``, protocols/analysis/imaging/ptv.py), v_theta(s) and T(s) are also reduced bead
+by bead, on bins of s two bead diameters wide, the tracking noise of the pairs at rest
+subtracted: beside PIV, not instead of it (PIV's windows cannot resolve a profile localised
+over a few grains at the moving wall; the beads can). The stress tau of each step is the
+run's reduction (M - M_f)/(4 pi R^2) where the run has one (a blank), else M/(4 pi R^2)
+(said so). The figures are drawn by report/imaging_figures.py.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from granular_raft.protocols.analysis.imaging.ptv import (
+    BEAD_DIAMETER_M,
+    BeadProfile,
+    BeadTracks,
+    bead_noise_variance,
+    bead_profile,
+)
 from granular_raft.protocols.analysis.imaging.series import (
     BootstrapErrors,
     ReducedPoint,
@@ -41,6 +53,8 @@ PAPER = {"I_c_star": 2e-4, "beta": 1.25, "beta_err": 0.05, "tau_over_sigma_s05":
 """The paper's numbers for these figures (docs/reference.md): crossover I_c*, the exponent beta
 of T^(1/2) ~ I_c^(1/(2 beta - 1)), the stress above which I_c > I_c* at s = 0.5, and the
 fitted (2 kappa_0 eta_0)^(1/2), (eps_0 eta_0)^(1/2) (units as printed) of delta(tau)."""
+BEAD_BIN_DIAMETERS = 2.0
+"""Width of the tracking's bins of s in bead diameters (16 bins across the paper's 4.5 mm)."""
 
 
 @dataclass
@@ -53,6 +67,10 @@ class ImagedStep:
     stress_n_m: float
     reduced: ReducedPoint
     errors: BootstrapErrors | None
+    ptv: BeadProfile | None = None
+    """v_theta(s), T(s) bead by bead (None: no tracked beads)."""
+    beads_per_pair: float = math.nan
+    """Beads tracked per pair (mean over the pairs)."""
 
 
 @dataclass
@@ -69,6 +87,9 @@ class ImagingView:
     stress_from_blank: bool
     steps: list[ImagedStep] = field(default_factory=list)
     rest: StoredAcquisition | None = None
+    ptv_noise_m2: float | None = None
+    """Tracking noise of the pairs at rest (m^2 of displacement; 0 without them; None: no
+    step has tracked beads)."""
     notes: list[str] = field(default_factory=list)
 
 
@@ -80,6 +101,39 @@ def _stresses(analysis: RunAnalysis | None, sample: str) -> dict[int, float]:
             return {int(i): float(tau) for i, tau in zip(curve.index, curve.stress_n_m,
                                                          strict=True)}
     return {}
+
+
+def bead_edges(tracks: Sequence[BeadTracks]) -> np.ndarray:
+    """Bins of s for the tracked beads: BEAD_BIN_DIAMETERS bead diameters wide, 0 to 1."""
+    gap = tracks[0].geometry.gap_m
+    n = max(4, int(round(gap / (BEAD_BIN_DIAMETERS * BEAD_DIAMETER_M))))
+    return np.linspace(0.0, 1.0, n + 1)
+
+
+def _bead_noise(view: ImagingView, found: Sequence[StoredAcquisition]) -> float:
+    """The tracking noise floor (m^2) of the tracked pairs at rest; 0, said so, without."""
+    rests = [acq for acq in found if acq.static and acq.tracks]
+    if not rests:
+        view.notes.append("no tracked pairs of the raft at rest: the per-grain T(s) includes "
+                          "the tracking noise (floor 0)")
+        return 0.0
+    try:
+        return bead_noise_variance(rests[0].tracks)
+    except ValueError as exc:
+        view.notes.append(f"no tracking noise floor from the pairs at rest ({exc}): the "
+                          "per-grain T(s) includes the tracking noise (floor 0)")
+        return 0.0
+
+
+def _bead_step(step: ImagedStep, view: ImagingView) -> None:
+    """Reduce the step's tracked beads into ``step.ptv`` (a note if that fails)."""
+    tracks = step.acquisition.tracks
+    try:
+        step.ptv = bead_profile(tracks, bead_edges(tracks), noise_m2=view.ptv_noise_m2 or 0.0)
+    except ValueError as exc:
+        view.notes.append(f"point {step.acquisition.point}: no per-grain profile ({exc})")
+        return
+    step.beads_per_pair = float(np.mean([t.col.size for t in tracks]))
 
 
 def imaging_view(file: h5py.File, path: str, analysis: RunAnalysis | None,
@@ -114,6 +168,11 @@ def imaging_view(file: h5py.File, path: str, analysis: RunAnalysis | None,
         reduced = reduce_point(acq.fields, omega, t_c, statics)
         errors = bootstrap_errors(acq.fields, reduced, statics, BOOTSTRAP_DRAWS, seed)
         view.steps.append(ImagedStep(acq, torque, omega, tau, reduced, errors))
+    if any(step.acquisition.tracks for step in view.steps):
+        view.ptv_noise_m2 = _bead_noise(view, found)
+        for step in view.steps:
+            if step.acquisition.tracks:
+                _bead_step(step, view)
     return view
 
 
@@ -183,6 +242,56 @@ def _table(view: ImagingView) -> list[str]:
     return lines
 
 
+def bead_value_at(profile: BeadProfile, values: np.ndarray, s: float) -> float:
+    """``values`` (on the profile's bins) at the bin nearest s (NaN if none is finite)."""
+    ok = np.isfinite(profile.s) & np.isfinite(values)
+    if not ok.any():
+        return math.nan
+    k = np.flatnonzero(ok)[np.argmin(np.abs(profile.s[ok] - s))]
+    return float(values[k])
+
+
+def _bead_row(step: ImagedStep, prof: BeadProfile) -> str:
+    radius = float(step.acquisition.attrs.get("radius_m", DEFAULT_RADIUS_M))
+    wall = radius * step.omega_rad_s
+    v_m = step.reduced.steady.wall.v_m_s
+    have = np.flatnonzero(np.isfinite(prof.s) & np.isfinite(prof.v_theta_m_s))
+    s_1, v_1, se_1 = ((float(prof.s[have[0]]), float(prof.v_theta_m_s[have[0]]),
+                       float(prof.v_theta_se_m_s[have[0]])) if have.size
+                      else (math.nan, math.nan, math.nan))
+    floor = float(prof.noise_m2_s2[0]) if prof.noise_m2_s2.size else math.nan
+    return (f"| {step.acquisition.point} | {len(step.acquisition.tracks)} "
+            f"| {_f(step.beads_per_pair, '.0f')} | {_f(s_1, '.3f')} "
+            f"| {_pm(v_1 / wall, se_1 / abs(wall), '.4f') if wall else '-'} "
+            f"| {_f(v_1 / v_m, '.4f') if v_m else '-'} "
+            f"| {_f(bead_value_at(prof, prof.t_m2_s2, 0.1))} "
+            f"| {_f(bead_value_at(prof, prof.t_m2_s2, 0.5))} | {_f(floor)} |")
+
+
+def _bead_table(view: ImagingView) -> list[str]:
+    """The per-grain tracking's table (none if no step has tracked beads)."""
+    tracked: list[tuple[ImagedStep, BeadProfile]] = [
+        (step, step.ptv) for step in view.steps if step.ptv is not None]
+    if not tracked:
+        return []
+    noise = view.ptv_noise_m2 or 0.0
+    first, prof = tracked[0]
+    pixel = first.acquisition.tracks[0].geometry.pixel_size_m
+    floor = (f"the tracking noise of the pairs at rest subtracted ({math.sqrt(noise) / pixel:.3g}"
+             " px rms per displacement)" if noise > 0 else "no noise floor subtracted")
+    lines = ["", "Per-grain tracking of the same pairs (each bead located in the first frame "
+             "and its image matched in the second, the search starting from the pair's PIV "
+             "motion; docs/imaging.md, 'Per-grain tracking'), beside PIV: "
+             f"{prof.counts.size} bins of s, {BEAD_BIN_DIAMETERS:g} bead diameters wide; v_1 "
+             "is v_theta in the bin next to the moving wall (at s_1, ± its standard error), "
+             f"T at the bins nearest s = 0.1 and 0.5, {floor}:", "",
+             "| point | pairs | beads tracked per pair | s_1 | v_1/(R Omega) | v_1/v_M (PIV v_M) "
+             "| T(0.1) (m²/s²) | T(0.5) (m²/s²) | floor (m²/s²) |",
+             "|" + "---|" * 9]
+    lines += [_bead_row(step, prof) for step, prof in tracked]
+    return lines
+
+
 def _error_table(view: ImagingView) -> list[str]:
     lines = ["| point | pairs m | std T(0.1) (m²/s²) | std T(0.5) (m²/s²) "
              "| PDF rel. error at 0.1 | PDF rel. error at 0.5 |", "|---|---|---|---|---|---|"]
@@ -234,6 +343,7 @@ def imaging_markdown(view: ImagingView, figures: list[Path]) -> str:
               ">= 5.7e-2 keeps I_c > I_c* at s = 0.5, PDFs narrow and positive at s = 0.1, wide "
               "with negative values at s = 0.5 where I_c <= I_c*.", ""]
     lines += _table(view)
+    lines += _bead_table(view)
     lines += ["", f"Statistical errors against the number of pairs (bootstrap over pairs, "
               f"{draws} draws of m pairs with replacement; T's error is the std of T(s), the "
               "PDF's the median over its central bins of std/mean of the density):", ""]

@@ -1,8 +1,10 @@
 """The paper's imaging figures from a run's acquisitions (matplotlib, Agg).
 
 - fig. 2b: v(s) = v_theta / v_M against s = (r - R)/e per torque, with the fitted profile of
-  the paper (analv2) and the linear one;
-- fig. 4a: T(s), the velocity fluctuations (noise floor of the pairs at rest subtracted);
+  the paper (analv2) and the linear one; PIV (filled circles) and, where the beads were
+  tracked, per-grain tracking (open squares, over the same v_M);
+- fig. 4a: T(s), the velocity fluctuations (noise floor of the pairs at rest subtracted), PIV
+  and per-grain tracking alike;
 - fig. 4b: T^(1/2) against I_c = gamma_l t_c, with the paper's crossover I_c* = 2e-4 and the
   slope 1/(2 beta - 1), beta = 1.25;
 - fig. 4c: delta/e from the fit against tau/sigma, with the paper's tau/sigma = 5.7e-2;
@@ -50,19 +52,35 @@ def _title(fig: Figure, view: ImagingView, what: str) -> None:
     fig.suptitle(f"{what}\n{view.label}, scene {view.scene or '?'}{note}", fontsize=8)
 
 
+PIV_LABEL = "PIV"
+PTV_LABEL = "per-grain tracking"
+
+
+def _tracked(view: ImagingView) -> bool:
+    return any(step.ptv is not None for step in view.steps)
+
+
 def fig2b(view: ImagingView) -> Figure:
-    """v(s) per torque with the analv2 fits and the linear profile 1 - s."""
+    """v(s) per torque with the analv2 fits and the linear profile 1 - s; PIV and, where the
+    beads were tracked, per-grain tracking (both over PIV's v_M)."""
     fig, ax = plt.subplots(figsize=(6.0, 4.2), layout="constrained")
     grid = np.linspace(0.0, 1.0, 201)
     for colour, step in zip(_colours(len(view.steps)), view.steps, strict=True):
         st = step.reduced.steady
         ax.errorbar(st.s, st.v, yerr=st.v_err, fmt="o", ms=4, color=colour, capsize=2,
                     label=_torque_label(step, view.sigma_n_m))
+        beads, v_m = step.ptv, st.wall.v_m_s
+        if beads is not None and v_m:
+            ax.errorbar(beads.s, beads.v_theta_m_s / v_m, yerr=beads.v_theta_se_m_s / abs(v_m),
+                        fmt="s", ms=3.5, mfc="none", mew=0.8, color=colour, capsize=1.5)
         fit = step.reduced.fit
         if fit is not None:
             ax.plot(grid, fit(grid), "-", lw=1, color=colour,
                     label=rf"  analv2 fit: $\delta/e$ = {fit.delta_over_e:.2g}, A = {fit.a:.2g}")
     ax.plot(grid, 1.0 - grid, "k:", lw=1, label="linear profile 1 - s")
+    if _tracked(view):
+        ax.plot([], [], "o", ms=4, color="grey", label=PIV_LABEL)
+        ax.plot([], [], "s", ms=3.5, mfc="none", color="grey", label=PTV_LABEL)
     ax.set_xlabel(r"s = (r - R)/e")
     ax.set_ylabel(r"v = $v_\theta / v_M$")
     ax.set_xlim(0, 1)
@@ -74,26 +92,46 @@ def fig2b(view: ImagingView) -> Figure:
 
 
 def _t_scale(view: ImagingView) -> tuple[float, str]:
-    top = max((float(np.nanmax(np.abs(step.reduced.raw_t_m2_s2)))
-               for step in view.steps if np.isfinite(step.reduced.raw_t_m2_s2).any()),
+    raws = [step.reduced.raw_t_m2_s2 for step in view.steps]
+    raws += [step.ptv.raw_m2_s2 for step in view.steps if step.ptv is not None]
+    top = max((float(np.nanmax(np.abs(raw))) for raw in raws if np.isfinite(raw).any()),
               default=0.0)
     return (1e6, "mm²/s²") if top > 1e-6 else (1e12, "µm²/s²")
 
 
+def _floor_drawn(noise: np.ndarray) -> bool:
+    return bool(np.isfinite(noise).any() and np.nanmax(noise) > 0)
+
+
 def fig4a(view: ImagingView) -> Figure:
-    """T(s) with the bootstrap errors; the subtracted noise floor dashed."""
+    """T(s) with the bootstrap errors; the subtracted noise floor dashed; where the beads
+    were tracked, the per-grain T(s) beside (open squares, its floor dash-dotted)."""
     fig, ax = plt.subplots(figsize=(6.0, 4.2), layout="constrained")
     factor, unit = _t_scale(view)
+    bead_floor = False
     for colour, step in zip(_colours(len(view.steps)), view.steps, strict=True):
         red = step.reduced
         err = step.errors.t_err_m2_s2[-1] if step.errors is not None else None
         ax.errorbar(red.s, red.t_m2_s2 * factor, yerr=None if err is None else err * factor,
                     fmt="o-", ms=4, lw=0.8, color=colour, capsize=2,
                     label=_torque_label(step, view.sigma_n_m))
-        if np.isfinite(red.noise_m2_s2).any() and np.nanmax(red.noise_m2_s2) > 0:
+        if _floor_drawn(red.noise_m2_s2):
             ax.plot(red.s, red.noise_m2_s2 * factor, "--", lw=0.8, color=colour)
+        beads = step.ptv
+        if beads is not None:
+            ax.plot(beads.s, beads.t_m2_s2 * factor, "s:", ms=3.5, mfc="none", mew=0.8,
+                    lw=0.8, color=colour)
+            if _floor_drawn(beads.noise_m2_s2):
+                ax.plot(beads.s, beads.noise_m2_s2 * factor, "-.", lw=0.8, color=colour)
+                bead_floor = True
     ax.axhline(0.0, color="k", lw=0.6)
     ax.plot([], [], "k--", lw=0.8, label="PIV noise floor subtracted (pairs at rest)")
+    if _tracked(view):
+        ax.plot([], [], "o-", ms=4, lw=0.8, color="grey", label=PIV_LABEL)
+        ax.plot([], [], "s:", ms=3.5, mfc="none", lw=0.8, color="grey", label=PTV_LABEL)
+        if bead_floor:
+            ax.plot([], [], "k-.", lw=0.8,
+                    label="tracking noise floor subtracted (pairs at rest)")
     ax.set_xlabel(r"s = (r - R)/e")
     ax.set_ylabel(rf"T = $\langle V_\theta^2\rangle - v_\theta^2$ ({unit})")
     ax.set_xlim(0, 1)

@@ -4,11 +4,13 @@ Each setpoint is measured as in ``sweep`` (steady, then averaged; the same resul
 raw series); then, the setpoint still applied, the under-raft camera takes ``pairs`` frame
 pairs (double-frame mode, the interval chosen to move the raft at the moving wall by
 ``target_px``) while instrument time goes on, the PIV field of every pair is computed
-(protocols/analysis/imaging/piv.py) and the acquisition is stored in the step's group
-(protocols/storage/frames.py; docs/data.md, "Camera acquisitions"): the frames' headers, the
-PIV fields and, with ``keep_frames``, the frames themselves. With ``rest_pairs`` the raft is
-first brought to rest (setpoint 0, steady) and filmed: static pairs, the PIV noise floor that
-the fluctuations T(s) are corrected by.
+(protocols/analysis/imaging/piv.py), with ``tracking`` its beads are tracked too
+(protocols/analysis/imaging/ptv.py, the pair's PIV field as the guess of their motion:
+guess.py), and the acquisition is stored in the step's group (protocols/storage/frames.py;
+docs/data.md, "Camera acquisitions"): the frames' headers, the PIV fields, the tracked beads
+and, with ``keep_frames``, the frames themselves. With ``rest_pairs`` the raft is first
+brought to rest (setpoint 0, steady) and filmed: static pairs, the noise floor (PIV and
+tracking) that the fluctuations T(s) are corrected by.
 """
 
 from __future__ import annotations
@@ -40,9 +42,13 @@ from granular_raft.protocols.storage.frames import REST, write_acquisition
 from granular_raft.protocols.storage.store import PointTable
 
 if TYPE_CHECKING:  # scipy: imported only when frames are taken
-    from granular_raft.protocols.analysis.imaging.piv import PivSettings
+    from granular_raft.protocols.analysis.imaging.piv import PivSettings, VectorField
+    from granular_raft.protocols.analysis.imaging.ptv import BeadTracks
 
 T, TORQUE, SPEED = 0, 1, 2
+TRACK_MAX_DISPLACEMENT_PX = 3.0
+"""Search radius of the tracking (px) about the PIV field's motion: above the PIV's error
+next to a DEM raft's moving wall (up to 2.3 px at target_px = 3), under a bead (4.7 px)."""
 
 ACQUIRE_KEYS: dict[str, Key] = {
     **SWEEP_KEYS,
@@ -57,6 +63,8 @@ ACQUIRE_KEYS: dict[str, Key] = {
     "exposure_s": Key(optional(number(1e-6, 1, unit="s")), None,
                       doc="exposure; default the camera's"),
     "keep_frames": Key(boolean(), False, doc="store the frames too, not only the PIV fields"),
+    "tracking": Key(boolean(), True,
+                    doc="track the beads of every pair too (per-grain v_theta(s), T(s))"),
     "piv_windows": Key(number_list(integer(8, 256)), (64, 32, 32),
                        doc="PIV window side of each pass (px)"),
 }
@@ -80,6 +88,7 @@ class Acquire(Sweep):
     frame_rate_hz: float = 10.0
     exposure_s: float | None = None
     keep_frames: bool = False
+    tracking: bool = True
     piv_windows: tuple[int, ...] = (64, 32, 32)
 
     kind = "acquire"
@@ -151,17 +160,36 @@ class Acquire(Sweep):
         settings = self.piv_settings
         fields = [piv_pair(acq.frames[a], acq.frames[b], acq.metas[a], acq.metas[b], settings)
                   for a, b in acq.pairs]
+        tracks = self._track(acq, fields) if self.tracking else None
         if ctx.store is None:
             return
         parent = table.group if table is not None else ctx.store.file   # top level: /
         attrs = self._attrs(point, acq, omega, radius, pixel, static, events)
         attrs["piv_settings"] = json.dumps(asdict(settings))
+        if tracks is not None:
+            attrs["ptv_settings"] = json.dumps(
+                {"max_displacement_px": TRACK_MAX_DISPLACEMENT_PX, "guess": "piv"})
         frames = np.stack(acq.frames) if self.keep_frames else None
-        # disk room first (protocols/storage/room.py): the frames, the trace, ~1 MiB of PIV
-        size = (0 if frames is None else frames.nbytes) + np.asarray(acq.trace).nbytes + 2**20
+        # disk room first (protocols/storage/room.py): the frames, the trace, the beads,
+        # ~1 MiB of PIV
+        beads = sum(t.col.size for t in tracks) if tracks else 0
+        size = (0 if frames is None else frames.nbytes) + np.asarray(acq.trace).nbytes \
+            + 5 * 8 * beads + 2**20
         with ctx.store.writing(f"acquisition {key} of {parent.name}", size):
-            write_acquisition(parent, key, attrs, acq.metas, fields, acq.trace, frames)
+            write_acquisition(parent, key, attrs, acq.metas, fields, acq.trace, frames,
+                              tracks)
             ctx.store.flush()
+
+    @staticmethod
+    def _track(acq: Acquisition, fields: list[VectorField]) -> list[BeadTracks]:
+        """The beads of every pair, linked after the pair's PIV motion is taken off."""
+        from granular_raft.protocols.analysis.imaging.guess import field_guess
+        from granular_raft.protocols.analysis.imaging.ptv import track_pair
+
+        return [track_pair(acq.frames[a], acq.frames[b], acq.metas[a], acq.metas[b],
+                           max_displacement_px=TRACK_MAX_DISPLACEMENT_PX,
+                           guess=field_guess(fld))
+                for (a, b), fld in zip(acq.pairs, fields, strict=True)]
 
     def _attrs(self, point: PointResult, acq: Acquisition, omega: float, radius: float,
                pixel: float, static: bool, events: list[str]) -> dict[str, object]:

@@ -1,4 +1,4 @@
-"""Camera acquisitions in a run file: frame pairs' metadata, PIV fields, optionally the frames.
+"""Camera acquisitions in a run file: frame pairs' metadata, PIV fields, tracked beads, frames.
 
 An ``acquire`` step (protocols/steps/acquire.py) is a sweep that films the raft at the
 steady state of each setpoint; its group is a sweep's (``results``, ``points``) plus
@@ -14,17 +14,22 @@ steady state of each setpoint; its group is a sweep's (``results``, ``points``) 
       piv/col, piv/row       (ny, nx) full-sensor pixel of the window centres (one grid)
       piv/dcol, drow, quality, peak_ratio, coverage, valid   (n_pairs, ny, nx), a chunk a pair
       piv/dt_s, time_s, passes, frame_ids, metadata          per pair
+      ptv/col, row, dcol, drow   (n_beads,) float64 px: every pair's linked beads, end to end
+      ptv/pair                   (n_beads,) int64: the index of each bead's pair
+      ptv/dt_s, time_s, found_a, found_b, metadata           per pair (tracking only)
 
 Every dataset is gzip-compressed (shuffle, level 4) with a Fletcher-32 checksum. Reading
-gives the PIV fields back as :class:`~protocols.analysis.imaging.piv.VectorField` s, so that
-the report reduces stored fields with the same functions as fresh ones.
+gives the PIV fields back as :class:`~protocols.analysis.imaging.piv.VectorField` s and the
+tracked beads as :class:`~protocols.analysis.imaging.ptv.BeadTracks` (one per pair), so that
+the report reduces stored data with the same functions as fresh ones. An acquisition without
+a ``ptv`` group (tracking off, files from before) has no tracks.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import h5py
@@ -35,6 +40,7 @@ from granular_raft.protocols.storage.store import UNITS
 
 if TYPE_CHECKING:  # scipy: imported only when fields are read back
     from granular_raft.protocols.analysis.imaging.piv import VectorField
+    from granular_raft.protocols.analysis.imaging.ptv import BeadTracks
 
 ACQUISITIONS = "acquisitions"
 """The group of a step's acquisitions."""
@@ -44,6 +50,7 @@ _TEXT = h5py.string_dtype("utf-8")
 _FRAME_ROW = np.dtype([("frame_id", "<i8"), ("sim_time_s", "<f8"), ("pair_id", "<i8"),
                        ("pair_index", "<i8")])
 _PER_PAIR = ("dcol", "drow", "quality", "peak_ratio", "coverage")
+_PER_BEAD = ("col", "row", "dcol", "drow")
 
 
 def _dataset(group: h5py.Group, name: str, data: np.ndarray,
@@ -72,12 +79,14 @@ def _frame_rows(metas: Sequence[Mapping[str, Any]]) -> np.ndarray:
 
 def write_acquisition(parent: h5py.Group, name: str, attrs: Mapping[str, Any],
                       metas: Sequence[Mapping[str, Any]], fields: Sequence[VectorField],
-                      trace: np.ndarray, frames: np.ndarray | None = None) -> h5py.Group:
+                      trace: np.ndarray, frames: np.ndarray | None = None,
+                      tracks: Sequence[BeadTracks] | None = None) -> h5py.Group:
     """Write one acquisition below ``parent/acquisitions`` (replacing one of that name).
 
     ``metas``: every frame's header, in the order taken; ``fields``: the PIV field of each
     complete pair (one grid); ``trace``: (n, 4) trace rows during the acquisition;
-    ``frames``: the (n_frames, h, w) pixels to keep, or None.
+    ``frames``: the (n_frames, h, w) pixels to keep, or None; ``tracks``: the beads tracked
+    in each pair (ptv.track_pair, the pairs in the order of ``fields``), or None (no group).
     """
     home = parent.require_group(ACQUISITIONS)
     if name in home:
@@ -88,6 +97,7 @@ def write_acquisition(parent: h5py.Group, name: str, attrs: Mapping[str, Any],
     group.attrs["n_frames"] = len(metas)
     group.attrs["n_pairs"] = len(fields)
     group.attrs["frames_kept"] = frames is not None
+    group.attrs["n_tracked_pairs"] = 0 if tracks is None else len(tracks)
     rows = np.asarray(trace, dtype="<f8").reshape(-1, len(TRACE_COLUMNS))
     ds = _dataset(group, "trace", rows)
     ds.attrs["columns"] = list(TRACE_COLUMNS)
@@ -101,6 +111,8 @@ def write_acquisition(parent: h5py.Group, name: str, attrs: Mapping[str, Any],
         _dataset(group, "frames", pixels, _per_item_chunks(pixels.shape))
     if fields:
         _write_fields(group.create_group("piv"), fields)
+    if tracks is not None:
+        _write_tracks(group.create_group("ptv"), tracks)
     return group
 
 
@@ -131,9 +143,35 @@ def _write_fields(piv: h5py.Group, fields: Sequence[VectorField]) -> None:
         piv[key].attrs["unit"] = unit
 
 
+def _geometry_header(tracks: BeadTracks) -> str:
+    """The pair's geometry as the frame-header keys that frame_geometry reads (JSON)."""
+    geom = tracks.geometry
+    return json.dumps({"roi": list(geom.roi), "shape": list(geom.shape),
+                       "cell_from_pixel": [list(row) for row in geom.matrix],
+                       "moving_wall_radius_m": geom.moving_wall_radius_m,
+                       "fixed_wall_radius_m": geom.fixed_wall_radius_m})
+
+
+def _write_tracks(ptv: h5py.Group, tracks: Sequence[BeadTracks]) -> None:
+    for key in _PER_BEAD:
+        parts = [np.asarray(getattr(t, key), dtype="<f8").ravel() for t in tracks]
+        _dataset(ptv, key, np.concatenate(parts) if parts else np.zeros(0))
+    pair = [np.full(np.asarray(t.col).size, k, dtype="<i8") for k, t in enumerate(tracks)]
+    _dataset(ptv, "pair", np.concatenate(pair) if pair else np.zeros(0, dtype="<i8"))
+    _dataset(ptv, "dt_s", np.array([t.dt_s for t in tracks], dtype="<f8"))
+    _dataset(ptv, "time_s", np.array([t.time_s for t in tracks], dtype="<f8"))
+    _dataset(ptv, "found_a", np.array([t.found[0] for t in tracks], dtype="<i8"))
+    _dataset(ptv, "found_b", np.array([t.found[1] for t in tracks], dtype="<i8"))
+    ptv.create_dataset("metadata", data=[_geometry_header(t) for t in tracks], dtype=_TEXT)
+    units = {"col": "px", "row": "px", "dcol": "px", "drow": "px", "dt_s": "s", "time_s": "s"}
+    for key, unit in units.items():
+        ptv[key].attrs["unit"] = unit
+
+
 @dataclass(frozen=True)
 class StoredAcquisition:
-    """One acquisition as stored: its attributes, frames' metadata, trace and PIV fields."""
+    """One acquisition as stored: its attributes, frames' metadata, trace, PIV fields and
+    tracked beads (empty without tracking)."""
 
     path: str
     name: str
@@ -141,6 +179,7 @@ class StoredAcquisition:
     metas: list[dict[str, Any]]
     trace: np.ndarray
     fields: list[VectorField]
+    tracks: list[BeadTracks] = field(default_factory=list)
 
     @property
     def static(self) -> bool:
@@ -186,6 +225,27 @@ def _read_fields(piv: h5py.Group) -> list[VectorField]:
     return fields
 
 
+def _read_tracks(ptv: h5py.Group) -> list[BeadTracks]:
+    from granular_raft.protocols.analysis.imaging.geometry import frame_geometry
+    from granular_raft.protocols.analysis.imaging.ptv import BeadTracks
+
+    beads = {key: np.asarray(ptv[key][()], dtype=float) for key in _PER_BEAD}
+    pair = np.asarray(ptv["pair"][()], dtype=np.int64)
+    dt, times = ptv["dt_s"][()], ptv["time_s"][()]
+    found_a, found_b = ptv["found_a"][()], ptv["found_b"][()]
+    headers = [json.loads(text) for text in ptv["metadata"].asstr()[()]]
+    order = np.argsort(pair, kind="stable")
+    bounds = np.searchsorted(pair[order], np.arange(len(dt) + 1))
+    tracks = []
+    for k in range(len(dt)):
+        mine = order[bounds[k]:bounds[k + 1]]
+        tracks.append(BeadTracks(
+            col=beads["col"][mine], row=beads["row"][mine], dcol=beads["dcol"][mine],
+            drow=beads["drow"][mine], dt_s=float(dt[k]), time_s=float(times[k]),
+            geometry=frame_geometry(headers[k]), found=(int(found_a[k]), int(found_b[k]))))
+    return tracks
+
+
 def read_acquisition(group: h5py.Group) -> StoredAcquisition:
     """One stored acquisition (without its frames: :func:`read_frames`)."""
     metas = [json.loads(text) for text in group["frame_metadata"].asstr()[()]] \
@@ -193,8 +253,9 @@ def read_acquisition(group: h5py.Group) -> StoredAcquisition:
     trace = np.asarray(group["trace"][()], dtype=float).reshape(-1, len(TRACE_COLUMNS)) \
         if "trace" in group else np.empty((0, len(TRACE_COLUMNS)))
     fields = _read_fields(group["piv"]) if "piv" in group else []
+    tracks = _read_tracks(group["ptv"]) if "ptv" in group else []
     return StoredAcquisition(group.name, group.name.rsplit("/", 1)[-1], _attrs(group), metas,
-                             trace, fields)
+                             trace, fields, tracks)
 
 
 def read_frames(group: h5py.Group) -> np.ndarray | None:

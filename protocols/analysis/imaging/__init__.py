@@ -9,7 +9,8 @@ reduce the same way (never imports the emulator).
 - profiles: v_theta(s), v_M and slip, v(s), T(s), gamma_l(s), I_c(s), s*;
 - analytic: the paper's analytic profile and its fit (A, delta / e);
 - strain: elementary shear rates and their PDFs;
-- ptv: per-grain tracking, v_theta(s) and T(s) bead by bead.
+- ptv: per-grain tracking, v_theta(s) and T(s) bead by bead;
+- guess: a pair's PIV field as the tracking's guess of the motion.
 """
 
 from .analytic import Analv2Fit, analv2, fit_analv2
