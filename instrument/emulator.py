@@ -91,10 +91,15 @@ class Emulator:
         self.long_call: Callable[[Callable[[], Any]], Any] = _call
         """How a device runs a long computation that touches no state others read (a raft
         exchange): plainly here; a server replaces it to answer queries meanwhile."""
+        self.stop_requested: Callable[[], bool] = lambda: False
+        """Whether the running advance is to end: never here; a server answers from ABOR."""
         self._build(load_scene(scene), seed)
 
     def _long_call(self, work: Callable[[], Any]) -> Any:
         return self.long_call(work)
+
+    def _stop_requested(self) -> bool:
+        return bool(self.stop_requested())
 
     def _liquid_for(self, scene: Scene) -> LiquidFlow:
         key = _liquid_key(scene)
@@ -115,7 +120,7 @@ class Emulator:
                 continue
             devices[kind.name] = kind.build(
                 section, scene.raw, BuildContext(liquid, raft, seed, dict(devices),
-                                                 self._long_call))
+                                                 self._long_call, self._stop_requested))
         # commit only once everything is built, so a failed load keeps the old scene
         self.scene = scene
         self.liquid = liquid

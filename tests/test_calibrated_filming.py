@@ -108,3 +108,45 @@ def test_a_lead_in_is_run_at_each_new_speed_and_cut_for_a_creeping_rotor(
     assert sector.lead_ins == 2
     assert sector.lead_in_s == pytest.approx(2e-3 + 0.05 * 0.0045 / (0.030 * 5.0), rel=1e-6)
     assert [t for t, _ in sector.take()] == [0.5, 0.6, 0.7]
+
+
+def test_an_abort_cuts_a_lead_in_short_and_keeps_the_instants_for_the_next_advance(
+        calibrated, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An ABOR (stop_requested true) between two pieces of a lead-in ends the sector's run
+    there: no snapshot is taken, the instants stay wanted, and the next call leads in afresh
+    (in full) before it films them."""
+    from granular_raft.instrument.rafts.calibrated import filming
+
+    monkeypatch.setattr(filming, "LEAD_IN_MAX_S", 3e-3)
+    monkeypatch.setattr(filming, "LEAD_IN_PIECE_S", 1e-3)
+    emu = Emulator(calibrated())
+    sector = emu.raft.filmed
+    sector.schedule([0.5, 0.5001])
+    asked = []
+
+    def abort_after_two_pieces() -> bool:
+        asked.append(True)
+        return len(asked) > 2
+
+    sector.film(0.6, 1e-3, abort_after_two_pieces)  # a creeping rotor: the cap, 3 pieces
+    assert sector.lead_in_s == pytest.approx(2e-3) and sector.lead_ins == 0
+    assert sector.take() == []
+    sector.film(0.6, 1e-3)
+    assert sector.lead_ins == 1 and sector.lead_in_s == pytest.approx(2e-3 + 3e-3)
+    assert [t for t, _ in sector.take()] == [0.5, 0.5001]
+
+
+def test_the_camera_hands_the_servers_abort_to_the_filmed_sector(calibrated) -> None:
+    """The emulator's stop_requested (a server sets it to its ABOR flag) reaches the sector
+    through the camera: with it set, an acquisition's first lead-in does not run."""
+    emu = Emulator(calibrated())
+    spin(emu, 0.2)
+    emu.stop_requested = lambda: True
+    camera = emu.device("camera")
+    camera.set_pair_mode(True)
+    camera.set_acquisition(True)
+    assert emu.process(0.003)["camera"] == []   # no grains sheared yet: no frame
+    assert emu.raft.filmed.lead_in_s == 0.0
+    emu.stop_requested = lambda: False
+    frames = emu.process(0.003)["camera"]
+    assert frames and emu.raft.filmed.lead_ins == 1

@@ -52,6 +52,9 @@ class BuildContext:
     """Devices built before this one (registration order)."""
     long_call: Callable[[Callable[[], Any]], Any] = lambda work: work()
     """Run a long computation that changes no state the server reads (a raft exchange)."""
+    stop_requested: Callable[[], bool] = lambda: False
+    """Whether the running advance is to end (ABOR, a server stop): a long computation that
+    can be cut short checks it between pieces."""
 
 
 @dataclass(frozen=True)

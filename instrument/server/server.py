@@ -275,9 +275,12 @@ class Server:
 
     def _hook_long_calls(self) -> None:
         """Let the emulator run a long computation that touches no observable state (a raft
-        exchange) with the state lock released, so that queries are answered meanwhile."""
+        exchange) with the state lock released, so that queries are answered meanwhile, and
+        let such a computation see an ABOR (or a stop) while it runs."""
         if hasattr(self.emulator, "long_call"):
             self.emulator.long_call = self._unlocked
+        if hasattr(self.emulator, "stop_requested"):
+            self.emulator.stop_requested = self.state.abort.is_set
 
     def _unlocked(self, work: Callable[[], Any]) -> Any:
         job = self._job

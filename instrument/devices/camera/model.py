@@ -76,6 +76,8 @@ class Camera:
         self._rheometer = ctx.devices["rheometer"]
         self._raft = ctx.raft
         self._seed = int(ctx.seed)
+        self._long_call = ctx.long_call
+        self._stop_requested = ctx.stop_requested
         self.queue: deque[Frame] = deque()
         self.newest: Frame | None = None
         self._pending: list[_Exposure] = []
@@ -216,7 +218,10 @@ class Camera:
         if self._scheduled:
             film = getattr(self._raft, "film", None)
             if film is not None:  # grains run only for the camera (a calibrated raft)
-                film(now, self._rheometer.true_speed_rad_s())
+                # the sector's run touches nothing a query reads: the server answers meanwhile,
+                # and an ABOR cuts a long lead-in short
+                speed = self._rheometer.true_speed_rad_s()
+                self._long_call(lambda: film(now, speed, self._stop_requested))
             for instant, snap in self._raft.take_snapshots():
                 self._recorded[float(instant)] = snap
         ready = [e for e in self._pending if self._ready(e, now)]

@@ -13,7 +13,9 @@ flow (as in the calibration's runs). Instants
 closer than ``max_gap_s`` are run through continuously (an exposure's samples, the two
 frames of a PIV pair, a fast frame rate); over a longer gap the sector is not advanced: it
 resumes where it stopped, so successive triggers sample the sheared raft instead of filming
-it through time. The grains' motion within a trigger is the DEM's.
+it through time. The grains' motion within a trigger is the DEM's. A lead-in runs in pieces
+of LEAD_IN_PIECE_S and stops between two when the advance is to end (ABOR, a server stop):
+the instants due are then kept for the next advance, which starts the lead-in afresh.
 
 Assumptions: the sector feels the rotor's speed at the end of each advance (the speed is
 steady while the camera films a steady state); its drag acts towards the Couette flow, not
@@ -22,6 +24,7 @@ the liquid's own surface velocity; it exchanges no torque with the rotor (the la
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from granular_raft.instrument.errors import NUMERICAL_FAULT, InstrumentError
@@ -40,6 +43,13 @@ LEAD_IN_MAX_S = 0.2
 strain unit, so a lead-in is cut here (at 1 rad/s a strain unit is 0.15 s; at 0.3 rad/s
 the cut leaves 0.4 strain units). It runs inside one SYST:ADV: 0.2 s of a 1,000-disk sector
 is about a minute of this host, inside a client's advance timeout."""
+LEAD_IN_PIECE_S = 0.01
+"""A lead-in's piece (s of sim time, about 3 s of wall time for 1,000 disks): how long an
+ABOR waits for the filmed sector at most."""
+
+
+def _never() -> bool:
+    return False
 
 
 class FilmedSector:
@@ -72,12 +82,13 @@ class FilmedSector:
         taken, self._taken = self._taken, []
         return taken
 
-    def film(self, now_s: float, wall_speed_rad_s: float) -> None:
-        """Run through every wanted instant up to ``now_s`` at ``wall_speed_rad_s``."""
+    def film(self, now_s: float, wall_speed_rad_s: float,
+             stop_requested: Callable[[], bool] | None = None) -> None:
+        """Run through every wanted instant up to ``now_s`` at ``wall_speed_rad_s``; if
+        ``stop_requested()`` turns true during a lead-in, stop there and keep the instants."""
         due = [t for t in self._wanted if t <= now_s + 1e-12]
         if not due:
             return
-        self._wanted = [t for t in self._wanted if t > now_s + 1e-12]
         omega = float(wall_speed_rad_s)
         flow = couette_flow(self.cfg, omega)
         try:
@@ -85,8 +96,11 @@ class FilmedSector:
                 self._build()
             if self._speed is None or abs(omega - self._speed) > SPEED_CHANGE * max(
                     abs(omega), abs(self._speed), MIN_SPEED_RAD_S):
-                self._lead_in(omega, flow)
+                if not self._lead_in(omega, flow, stop_requested or _never):
+                    self._speed = None  # cut short: the next advance leads in afresh
+                    return
                 self.clock_s = None  # the next instant starts a trigger
+            self._wanted = [t for t in self._wanted if t > now_s + 1e-12]
             self._speed = omega
             for t in due:
                 if self.clock_s is None or t - self.clock_s > self.max_gap_s:
@@ -105,14 +119,22 @@ class FilmedSector:
         self.raft, _ = build_sector(self.cfg, sector_seed(self.seed, "outer"))
         self.raft.threads = 1
 
-    def _lead_in(self, omega: float, flow: Any) -> None:
-        """Shear lead_in_strain strain units at ``omega`` (nothing at rest)."""
+    def _lead_in(self, omega: float, flow: Any, stop_requested: Callable[[], bool]) -> bool:
+        """Shear lead_in_strain strain units at ``omega`` (nothing at rest), in pieces;
+        False if ``stop_requested`` cut it short."""
         rate = moving_wall_radius_m(self.cfg) * abs(omega) / self.cfg.gap_width_m
-        if self.lead_in_strain > 0 and abs(omega) > MIN_SPEED_RAD_S:
-            seconds = min(self.lead_in_strain / rate, LEAD_IN_MAX_S)
-            self.raft.advance(seconds, omega, flow)
-            self.lead_in_s += seconds
-            self.lead_ins += 1
+        if self.lead_in_strain <= 0 or abs(omega) <= MIN_SPEED_RAD_S:
+            return True
+        left = min(self.lead_in_strain / rate, LEAD_IN_MAX_S)
+        while left > 0.0:
+            if stop_requested():
+                return False
+            piece = min(LEAD_IN_PIECE_S, left)
+            self.raft.advance(piece, omega, flow)
+            self.lead_in_s += piece
+            left -= piece
+        self.lead_ins += 1
+        return True
 
     def _snapshot(self, time_s: float) -> RaftSnapshot:
         state = self.raft.state()

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -288,9 +288,11 @@ class DemCalibratedRaft(BinghamRaft):
         """The camera's exposure instants: the filmed sector records itself there."""
         self.filmed.schedule(times_s)
 
-    def film(self, now_s: float, wall_speed_rad_s: float) -> None:
-        """Run the filmed sector through the instants up to now at the rotor's speed."""
-        self.filmed.film(now_s, wall_speed_rad_s)
+    def film(self, now_s: float, wall_speed_rad_s: float,
+             stop_requested: Callable[[], bool] | None = None) -> None:
+        """Run the filmed sector through the instants up to now at the rotor's speed
+        (``stop_requested``: an ABOR cuts its lead-in short; filming.FilmedSector.film)."""
+        self.filmed.film(now_s, wall_speed_rad_s, stop_requested)
 
     def take_snapshots(self) -> list[tuple[float, RaftSnapshot]]:
         return self.filmed.take()

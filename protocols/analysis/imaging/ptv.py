@@ -86,9 +86,11 @@ Guess = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 def bead_diameter_px(meta: Mapping[str, Any] | FrameGeometry,
                      diameter_m: float = BEAD_DIAMETER_M) -> int:
-    """The odd number of pixels trackpy needs for beads of ``diameter_m`` in this frame."""
+    """The odd number of pixels trackpy needs for beads of ``diameter_m`` in this frame: the
+    bead's size rounded up to an odd integer, as trackpy advises (4.7 px -> 5; 3.5 px -> 5,
+    where 3 px lost a third of the beads)."""
     size = diameter_m / frame_geometry(meta).pixel_size_m
-    return max(3, 2 * int(math.floor(size / 2.0)) + 1)
+    return max(3, 2 * int(math.ceil((size - 1.0) / 2.0 - 1e-9)) + 1)
 
 
 def locate_beads(pixels: np.ndarray, diameter_px: int) -> tuple[np.ndarray, np.ndarray]:
