@@ -187,6 +187,13 @@ def test_vanished_client_blocks_nobody(zctx: zmq.Context, server: ServerProcess,
     try:
         assert other.ask("*IDN?").count(",") == 3
         assert other.ask("MOT?") == "OFF"
+        # the vanished client's SYST:ADV 3600 may still run: end it, so that the next test
+        # (which shares this server) finds the instrument idle
+        assert other.ask("ABOR") == "OK"
+        deadline = time.monotonic() + 60.0
+        while (reply := other.ask("SYST:CLOCK LOCKSTEP")) != "OK":
+            assert reply.startswith("ERR -221") and time.monotonic() < deadline, reply
+            time.sleep(0.01)
     finally:
         other.close()
         silent.close(linger=0)
