@@ -85,3 +85,26 @@ def test_a_pair_in_the_wrong_order_is_refused(scene) -> None:
     a, b, meta_a, meta_b = _pair(scene, np.random.default_rng(1), 0.0)
     with pytest.raises(ValueError, match="must follow"):
         track_pair(b, a, meta_b, meta_a)
+
+
+def test_a_search_radius_that_is_not_a_positive_number_is_refused(scene) -> None:
+    a, b, meta_a, meta_b = _pair(scene, np.random.default_rng(2), 0.0)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="max_displacement_px"):
+            track_pair(a, b, meta_a, meta_b, max_displacement_px=bad)
+
+
+def test_a_wild_guess_loses_the_beads_it_misleads_and_no_more(scene) -> None:
+    """A guess far outside the frame (a wild PIV vector) is cut at the frame's size: the
+    search then finds nothing near it, the refinement drops those beads, the others (guessed
+    well) are tracked as before."""
+    a, b, meta_a, meta_b = _pair(scene, np.random.default_rng(3), 0.0)
+
+    def wild(col, row):
+        far = np.where(col < np.median(col), 1e9, 0.0)
+        return far, np.zeros_like(row)
+
+    honest = track_pair(a, b, meta_a, meta_b)
+    misled = track_pair(a, b, meta_a, meta_b, guess=wild)
+    assert 0 < misled.col.size < honest.col.size
+    assert np.all(np.abs(misled.dcol) < 0.3) and np.all(np.abs(misled.drow) < 0.3)

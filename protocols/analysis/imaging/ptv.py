@@ -131,8 +131,9 @@ def search_displacements(pixels_a: np.ndarray, pixels_b: np.ndarray, i_a: np.nda
     """
     half = max(2, int(round(SEARCH_HALF_PER_DIAMETER * diameter_px)))
     reach = int(math.ceil(radius_px))
-    gi0 = np.rint(np.asarray(di_guess, dtype=float)).astype(np.int64)
-    gj0 = np.rint(np.asarray(dj_guess, dtype=float)).astype(np.int64)
+    h, w = np.shape(pixels_a)     # a guess beyond the frame (a wild PIV vector) is cut there
+    gi0 = np.rint(np.clip(np.asarray(di_guess, dtype=float), -h, h)).astype(np.int64)
+    gj0 = np.rint(np.clip(np.asarray(dj_guess, dtype=float), -w, w)).astype(np.int64)
     pad = half + reach + int(np.max(np.abs(np.concatenate([gi0, gj0, [0]])))) + 1
     a = np.pad(np.asarray(pixels_a, dtype=np.float64), pad, mode="edge")
     b = np.pad(np.asarray(pixels_b, dtype=np.float64), pad, mode="edge")
