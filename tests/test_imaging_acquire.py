@@ -301,6 +301,10 @@ def test_the_report_adds_the_per_grain_tracking(filmed: tuple[Path, np.ndarray])
         labels = [text.get_text() for text in fig.axes[0].get_legend().get_texts()]
         assert "PIV" in labels and "per-grain tracking" in labels, labels
         imaging_figures.plt.close(fig)
+    fig = imaging_figures.fig4b(view)
+    labels = [text.get_text() for text in fig.axes[0].get_legend().get_texts()]
+    assert any(label.startswith("per-grain tracking") for label in labels), labels
+    imaging_figures.plt.close(fig)
     # without the beads nothing of the tracking is said or drawn
     for plain in view.steps:
         plain.ptv = None
@@ -358,3 +362,24 @@ def test_the_imaging_procedure_runs_and_the_report_draws_its_six_figures(
     for row in rows[:2]:          # the table per torque: M, Omega, tau, pairs, ..., delta, A
         cells = [cell.strip() for cell in row.split("|")[1:11]]
         assert all(cell not in ("", "-", "nan") for cell in cells), row
+
+
+def test_fig4b_takes_the_tracked_beads_inertial_number_from_their_own_profile() -> None:
+    """A tracked profile v_theta = R Omega (1 - s): I_c = gamma_l t_c with
+    gamma_l = -r d(v_theta/r)/dr = R Omega (1/e + (1 - s)/r), within 0.5 %; bins whose T is
+    not above its floor are left out."""
+    from types import SimpleNamespace
+
+    radius, gap, omega, t_c = 0.030, 0.0045, 2.0, 7e-4
+    s = (np.arange(16) + 0.5) / 16
+    t_m2_s2 = np.full(16, 1e-8)
+    t_m2_s2[3] = -1e-9
+    profile = SimpleNamespace(s=s, v_theta_m_s=radius * omega * (1 - s), t_m2_s2=t_m2_s2)
+    geometry = SimpleNamespace(moving_wall_radius_m=radius, gap_m=gap)
+    step = SimpleNamespace(ptv=profile,
+                           acquisition=SimpleNamespace(tracks=[SimpleNamespace(geometry=geometry)]))
+    i_c, t = imaging_figures._bead_points(step, t_c)
+    kept = np.delete(s, 3)
+    expected = radius * omega * (1 / gap + (1 - kept) / (radius + gap * kept)) * t_c
+    assert t.size == 15 and np.all(t == 1e-8)
+    np.testing.assert_allclose(i_c, expected, rtol=5e-3)
