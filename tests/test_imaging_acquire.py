@@ -378,7 +378,7 @@ def test_fig4b_takes_the_tracked_beads_inertial_number_from_their_own_profile() 
     geometry = SimpleNamespace(moving_wall_radius_m=radius, gap_m=gap)
     step = SimpleNamespace(ptv=profile,
                            acquisition=SimpleNamespace(tracks=[SimpleNamespace(geometry=geometry)]))
-    i_c, t = imaging_figures._bead_points(step, t_c)
+    i_c, t = imaging_figures.bead_points(step, t_c)
     kept = np.delete(s, 3)
     expected = radius * omega * (1 / gap + (1 - kept) / (radius + gap * kept)) * t_c
     assert t.size == 15 and np.all(t == 1e-8)

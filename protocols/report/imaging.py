@@ -23,6 +23,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from granular_raft.protocols.analysis.imaging.exponent import (
+    FluctuationExponent,
+    fluctuation_exponent,
+)
 from granular_raft.protocols.analysis.imaging.ptv import (
     BEAD_DIAMETER_M,
     BeadProfile,
@@ -319,6 +323,33 @@ def _error_table(view: ImagingView) -> list[str]:
     return lines
 
 
+def _exponent_text(label: str, fit: FluctuationExponent | None) -> str:
+    if fit is None:
+        return f"{label}: too few points above the floor for a slope"
+    return (f"{label}: beta = {fit.beta:.3f} ± {fit.beta_se:.2g} (slope {fit.slope:.3f} ± "
+            f"{fit.slope_se:.2g}, {fit.n_points} points, I_c {fit.i_c_min:.2g} to "
+            f"{fit.i_c_max:.2g})")
+
+
+def exponent_lines(view: ImagingView) -> list[str]:
+    """The fit of T^(1/2) ~ I_c^(1/(2 beta - 1)) over every filmed bin of every torque, from
+    PIV and (with tracked beads) from the beads (exponent.fluctuation_exponent)."""
+    if not view.steps:
+        return []
+    piv_i = np.concatenate([s.reduced.inertial_number for s in view.steps])
+    piv_t = np.concatenate([s.reduced.t_m2_s2 for s in view.steps])
+    parts = [_exponent_text("PIV", fluctuation_exponent(piv_i, piv_t))]
+    beads = [draw.bead_points(s, view.t_c_s) for s in view.steps if s.ptv is not None]
+    if beads:
+        fit = fluctuation_exponent(np.concatenate([b[0] for b in beads]),
+                                   np.concatenate([b[1] for b in beads]))
+        parts.append(_exponent_text("per-grain tracking (I_c from its own profile)", fit))
+    return ["", "T^(1/2) against I_c (fig. 4b), fitted over every bin of every torque where T "
+            "is above its floor: " + "; ".join(parts) + f". Paper: beta = {PAPER['beta']} ± "
+            f"{PAPER['beta_err']} above I_c* = {PAPER['I_c_star']:g}. The errors take the bins "
+            "as independent (they share the pairs): a lower bound."]
+
+
 def imaging_markdown(view: ImagingView, figures: list[Path]) -> str:
     """The summary.md section of one acquire step."""
     draws = view.steps[0].errors.n_draws if view.steps and view.steps[0].errors else 0
@@ -344,6 +375,7 @@ def imaging_markdown(view: ImagingView, figures: list[Path]) -> str:
               "with negative values at s = 0.5 where I_c <= I_c*.", ""]
     lines += _table(view)
     lines += _bead_table(view)
+    lines += exponent_lines(view)
     lines += ["", f"Statistical errors against the number of pairs (bootstrap over pairs, "
               f"{draws} draws of m pairs with replacement; T's error is the std of T(s), the "
               "PDF's the median over its central bins of std/mean of the density):", ""]

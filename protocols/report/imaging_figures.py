@@ -141,22 +141,14 @@ def fig4a(view: ImagingView) -> Figure:
     return fig
 
 
-def _bead_points(step: ImagedStep, t_c_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """(I_c, T) of the tracked beads' bins where both are positive (T after its floor), I_c
-    from the tracked profile itself (gamma_l = -r d(v_theta/r)/dr); empty without beads."""
-    from granular_raft.protocols.analysis.imaging.profiles import local_shear_rate
+def bead_points(step: ImagedStep, t_c_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(I_c, T) of a step's tracked beads (exponent.bead_inertial_points); empty without."""
+    from granular_raft.protocols.analysis.imaging.exponent import bead_inertial_points
 
-    beads = step.ptv
-    ok = (np.zeros(0, dtype=bool) if beads is None
-          else np.isfinite(beads.s) & np.isfinite(beads.v_theta_m_s))
-    if beads is None or ok.sum() < 3:
+    if step.ptv is None or not step.acquisition.tracks:
         return np.zeros(0), np.zeros(0)
     geometry = step.acquisition.tracks[0].geometry
-    gamma = local_shear_rate(beads.s[ok], beads.v_theta_m_s[ok],
-                             geometry.moving_wall_radius_m, geometry.gap_m)
-    i_c, t = gamma * t_c_s, beads.t_m2_s2[ok]
-    keep = (i_c > 0) & np.isfinite(t) & (t > 0)
-    return i_c[keep], t[keep]
+    return bead_inertial_points(step.ptv, geometry.moving_wall_radius_m, geometry.gap_m, t_c_s)
 
 
 def fig4b(view: ImagingView) -> Figure:
@@ -175,7 +167,7 @@ def fig4b(view: ImagingView) -> Figure:
                 color=colour, alpha=0.6)
         xs += list(i_c[raw])
         ys += list(np.sqrt(red.raw_t_m2_s2[raw]) * 1e6)
-        bead_i_c, bead_t = _bead_points(step, view.t_c_s)
+        bead_i_c, bead_t = bead_points(step, view.t_c_s)
         ax.plot(bead_i_c, np.sqrt(bead_t) * 1e6, "s", ms=3.5, mfc="none", mew=0.8,
                 color=colour)
     ax.plot([], [], "o", mfc="none", color="grey", label="before the noise floor is subtracted")

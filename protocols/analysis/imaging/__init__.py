@@ -10,7 +10,8 @@ reduce the same way (never imports the emulator).
 - analytic: the paper's analytic profile and its fit (A, delta / e);
 - strain: elementary shear rates and their PDFs;
 - ptv: per-grain tracking, v_theta(s) and T(s) bead by bead;
-- guess: a pair's PIV field as the tracking's guess of the motion.
+- guess: a pair's PIV field as the tracking's guess of the motion;
+- exponent: the fit of T^(1/2) ~ I_c^(1/(2 beta - 1)) over filmed bins (fig. 4b's beta).
 """
 
 from .analytic import Analv2Fit, analv2, fit_analv2
