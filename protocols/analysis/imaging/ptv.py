@@ -107,7 +107,7 @@ def locate_beads(pixels: np.ndarray, diameter_px: int) -> tuple[np.ndarray, np.n
 
 @dataclass(frozen=True)
 class BeadTracks:
-    """The beads linked across one frame pair (full-sensor pixels, at the pair's mid-time)."""
+    """The beads tracked across one frame pair (full-sensor pixels, at the pair's mid-time)."""
 
     col: np.ndarray
     row: np.ndarray
@@ -117,7 +117,7 @@ class BeadTracks:
     time_s: float
     geometry: FrameGeometry
     found: tuple[int, int]
-    """Beads located in frame a and in frame b (the linked ones are ``col.size``)."""
+    """Beads located in frame a and in frame b (those tracked, one way or both: ``col.size``)."""
 
 
 def search_displacements(pixels_a: np.ndarray, pixels_b: np.ndarray, i_a: np.ndarray,
@@ -126,8 +126,8 @@ def search_displacements(pixels_a: np.ndarray, pixels_b: np.ndarray, i_a: np.nda
     """The integer shift (rows, cols; px) that best maps each bead's neighbourhood in frame a
     (about its rounded position) onto frame b, searched within ``radius_px`` of the guess.
 
-    Sum of squared differences over a flat square patch; one pass per candidate shift (a
-    loop over the few dozen shifts, none over beads).
+    Gaussian-weighted sum of squared differences over a square patch; one pass per candidate
+    shift (a loop over the few dozen shifts, none over beads).
     """
     half = max(2, int(round(SEARCH_HALF_PER_DIAMETER * diameter_px)))
     reach = int(math.ceil(radius_px))
@@ -378,10 +378,10 @@ def bead_noise_variance(rigid_tracks: Sequence[BeadTracks]) -> float:
     """The tracking noise (m^2): variance of the azimuthal displacement about a rigid turn.
 
     ``rigid_tracks``: pairs of a raft at rest or turned rigidly about the axis. Each pair's
-    turn is fitted (d_theta = alpha r, least squares) and the residuals' variance pooled. A
-    small turn of a fraction of a pixel is the better floor: at rest both frames show each
-    bead at the same place, so the centroids' pixel-locking errors cancel and the floor comes
-    out below the noise of moving beads.
+    turn is fitted (d_theta = alpha r, least squares) and the residuals' variance pooled.
+    With the image match (the default) a raft at rest and one that moves give the same floor
+    (tests/test_imaging_ptv.py); the centroids' linking (``refine=False``) needs a turn of a
+    fraction of a pixel: at rest its pixel-locking errors cancel and the floor comes out low.
     """
     residuals = []
     for t in rigid_tracks:
