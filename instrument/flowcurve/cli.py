@@ -141,15 +141,16 @@ def flow_curve_attrs(cfg, name: str) -> dict:
 def _run(cfg, spec, todo, workers, store) -> list:
     from tqdm import tqdm
 
-    from granular_raft.instrument.flowcurve.pool import run_tasks
+    from granular_raft.instrument.flowcurve.pool import run_tasks, task_work
 
     failed: list = []
     if not todo:
         return failed
-    total = len(todo) * (spec.settle_strain + spec.strain)
-    with tqdm(total=round(total, 6), unit="strain", file=sys.stderr, desc="flow curve",
-              bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} strain [{elapsed}<{remaining}"
-                         "{postfix}]") as bar:
+    # the bar counts work (strain / rate), so that its remaining time means time
+    total = math.fsum(task_work(spec.settle_strain + spec.strain, t) for t in todo)
+    with tqdm(total=total * (1 + 1e-9), file=sys.stderr, desc="flow curve",
+              bar_format="{desc}: {percentage:3.0f}%|{bar}| of the DEM work, "
+                         f"{len(todo)} tasks " "[{elapsed}<{remaining}{postfix}]") as bar:
         def done(res) -> None:
             store.store_task(res)
             bar.set_postfix_str(f"stored {res.task.name}, "

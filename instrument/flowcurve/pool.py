@@ -6,7 +6,9 @@ team of threads on one sector. Workers are started by "spawn" (a fresh interpret
 threads are not forked) and ignore SIGINT: on Ctrl-C only this process sees the interrupt,
 ends its workers (by their process ids) and re-raises, keeping what was stored. Tasks are
 submitted longest first (lowest rate), which balances the pool. Progress: every worker
-puts the strain of each finished chunk into a queue that this process reads.
+puts the work of each finished chunk (its strain over the task's rate: a strain unit at
+gamma_m t_c costs 1 / (gamma_m t_c) units, so that a bar of work shows time) into a queue
+that this process reads.
 """
 
 from __future__ import annotations
@@ -39,9 +41,17 @@ class TaskFailed(RuntimeError):
     errors, DemInstabilityError among them, cannot be rebuilt from their pickled args)."""
 
 
+def task_work(strain: float, task: Task) -> float:
+    """The DEM work of ``strain`` units of ``task`` (strain / rate; the sector is the same
+    for every task of a flow curve)."""
+    return strain / task.rate
+
+
 def _work(cfg: DemConfig, spec: FlowCurveSpec, task: Task) -> TaskResult:
+    report = (None if _QUEUE is None
+              else lambda strain: _QUEUE.put(task_work(strain, task)))
     try:
-        return run_task(cfg, spec, task, progress=_QUEUE.put if _QUEUE is not None else None)
+        return run_task(cfg, spec, task, progress=report)
     except Exception as err:
         raise TaskFailed(f"{type(err).__name__}: {err}") from None
 
@@ -51,8 +61,8 @@ def run_tasks(cfg: DemConfig, spec: FlowCurveSpec, tasks: list[Task], workers: i
               on_error: Callable[[Task, BaseException], None],
               progress: Callable[[float], None]) -> None:
     """Run ``tasks``; ``on_done`` gets each result as it finishes (in this process),
-    ``on_error`` each task that raised (the others go on), ``progress`` the strain of
-    each chunk done."""
+    ``on_error`` each task that raised (the others go on), ``progress`` the work of each
+    chunk done (task_work)."""
     ordered = sorted(tasks, key=lambda t: (t.rate, t.seed))
     if workers <= 1 or len(ordered) <= 1:
         _run_here(cfg, spec, ordered, on_done, on_error, progress)
@@ -95,7 +105,8 @@ def _run_here(cfg, spec, tasks, on_done, on_error, progress) -> None:
     try:
         for task in tasks:
             try:
-                res = run_task(cfg, spec, task, progress=progress)
+                res = run_task(cfg, spec, task,
+                               progress=lambda strain, t=task: progress(task_work(strain, t)))
             except (RuntimeError, ValueError) as err:  # DemInstabilityError is a RuntimeError
                 on_error(task, err)
                 continue

@@ -275,3 +275,25 @@ def test_a_failed_task_is_reported_and_the_others_kept(tmp_path, monkeypatch):
         pool._work(None, None, Task(0.05, 2))
     again = pickle.loads(pickle.dumps(caught.value))
     assert "DemInstabilityError: DEM run unstable at step 12" in str(again)
+
+
+def test_progress_counts_work_so_a_slow_rate_weighs_what_it_costs():
+    """run_tasks reports each chunk's strain over its task's rate: over two tasks at rates
+    0.05 and 0.025 the reports add up to (settle + strain)(1/0.05 + 1/0.025), the slower
+    task's share two thirds (a bar of strain would give it half)."""
+    cfg, seed, name = tiny()
+    spec = spec_of(name)
+    reports: list[tuple[float, float]] = []
+    tasks = [Task(0.05, seed), Task(0.025, seed)]
+    done: list = []
+
+    def progress(work: float) -> None:
+        reports.append((work, len(done)))
+
+    pool.run_tasks(cfg, spec, tasks, 1, done.append, lambda t, e: pytest.fail(str(e)), progress)
+    strain = spec.settle_strain + spec.strain
+    total = sum(w for w, _ in reports)
+    # whole steps: a task runs its strain to within one step (1e-5 of it here)
+    assert total == pytest.approx(strain * (1 / 0.05 + 1 / 0.025), rel=1e-4)
+    slow_first = sum(w for w, n in reports if n == 0)   # the lowest rate runs first
+    assert slow_first == pytest.approx(total * 2 / 3, rel=1e-4)
