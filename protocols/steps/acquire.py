@@ -182,7 +182,7 @@ class Acquire(Sweep):
 
     @staticmethod
     def _track(acq: Acquisition, fields: list[VectorField]) -> list[BeadTracks]:
-        """The beads of every pair, linked after the pair's PIV motion is taken off."""
+        """The beads of every pair, searched for from the pair's PIV motion (ptv.track_pair)."""
         from granular_raft.protocols.analysis.imaging.guess import field_guess
         from granular_raft.protocols.analysis.imaging.ptv import track_pair
 

@@ -14,7 +14,7 @@ steady state of each setpoint; its group is a sweep's (``results``, ``points``) 
       piv/col, piv/row       (ny, nx) full-sensor pixel of the window centres (one grid)
       piv/dcol, drow, quality, peak_ratio, coverage, valid   (n_pairs, ny, nx), a chunk a pair
       piv/dt_s, time_s, passes, frame_ids, metadata          per pair
-      ptv/col, row, dcol, drow   (n_beads,) float64 px: every pair's linked beads, end to end
+      ptv/col, row, dcol, drow   (n_beads,) float64 px: every pair's tracked beads, end to end
       ptv/pair                   (n_beads,) int64: the index of each bead's pair
       ptv/dt_s, time_s, found_a, found_b, metadata           per pair (tracking only)
 

@@ -126,7 +126,7 @@ class FilmedSector:
         if self.lead_in_strain <= 0 or abs(omega) <= MIN_SPEED_RAD_S:
             return True
         left = min(self.lead_in_strain / rate, LEAD_IN_MAX_S)
-        while left > 0.0:
+        while left > 1e-12:  # float dust of the pieces' sum runs no empty piece
             if stop_requested():
                 return False
             piece = min(LEAD_IN_PIECE_S, left)

@@ -351,7 +351,7 @@ class BeadProfile:
 
 
 def _azimuthal(tracks: Sequence[BeadTracks]) -> tuple[np.ndarray, np.ndarray]:
-    """(s, V_theta in m/s) of every linked bead of every pair."""
+    """(s, V_theta in m/s) of every tracked bead of every pair."""
     s_all, v_all = [], []
     for t in tracks:
         _, _, s = t.geometry.polar(t.col, t.row)
@@ -392,7 +392,7 @@ def bead_noise_variance(rigid_tracks: Sequence[BeadTracks]) -> float:
             residuals.append(d_theta - alpha * r)
     values = np.concatenate(residuals) if residuals else np.zeros(0)
     if values.size < 2:
-        raise ValueError("the noise floor needs pairs with linked beads")
+        raise ValueError("the noise floor needs pairs with tracked beads")
     return float(np.sum(values**2) / (values.size - len(residuals)))
 
 
