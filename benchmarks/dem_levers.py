@@ -10,6 +10,8 @@ difference in standard errors and in per cent. Asserts nothing. Subcommands::
     python benchmarks/dem_levers.py rate --values 3e-3,1e-2,3e-2 [--save]
     python benchmarks/dem_levers.py sector --values 0.075,0.15,0.3 [--save]
     python benchmarks/dem_levers.py drag --values 0,0.0217,0.5 [--save]
+    python benchmarks/dem_levers.py lubrication --values 0,0.5,1 [--normal-only] [--save]
+    python benchmarks/dem_levers.py restitution --values 0.1,0.6,0.9 [--save]
 
 Common options: --scene (raft-dem-0.76), --rate (gamma_m t_c, 3e-3: the cheapest rate of the
 paper's range), --sector (0.15 rad, about 1,000 disks), --seeds 2, --strain 3, --settle-strain
@@ -18,7 +20,11 @@ already run costs nothing). stiffness: raft.stiffness_number (k_n / sigma; the c
 and so the DEM step go as k_n^-1/2). rate: gamma_m t_c itself, at the scene's stiffness (the
 reference is the lowest rate given). sector: the sector's angle (rad; reference: the scene's).
 drag: raft.drag_factor (the disks' translational drag towards the surface flow, in units of
-3 pi eta d; reference: the scene's).
+3 pi eta d; reference: the scene's). lubrication: raft.lubrication_factor f with the
+tangential term on (raft.lubrication_tangential; --normal-only: the squeeze film alone; f = 0
+is lubrication off; reference: the scene's, off in the built-in scenes). restitution:
+raft.restitution, the contact dashpot's (reference: the scene's). Drag, lubrication and
+restitution are physics, not levers of cost; they are swept here with the same machinery.
 """
 
 from __future__ import annotations
@@ -39,7 +45,8 @@ from results_io import save_result  # noqa: E402
 from granular_raft.instrument.cache_dirs import cache_dir  # noqa: E402
 
 DEFAULT_WORKDIR = cache_dir("levers")
-RAFT_KEYS = {"stiffness": "stiffness_number", "drag": "drag_factor"}
+RAFT_KEYS = {"stiffness": "stiffness_number", "drag": "drag_factor",
+             "restitution": "restitution"}
 """Levers that are one key of the scene's raft section."""
 FIELDS = ("tau_over_sigma", "tau_over_sigma_se", "slip", "slip_se", "torque_balance",
           "drift_z_max", "cpu_s", "cpu_s_per_strain")
@@ -85,12 +92,22 @@ def compare(points: list[dict], reference: dict) -> None:
         p["difference_percent"] = 100.0 * diff / reference["tau_over_sigma"]
 
 
+def lever_keys(lever: str, value: float, tangential: bool) -> dict:
+    """The raft keys one value of ``lever`` sets (none for rate and sector)."""
+    if lever == "lubrication":
+        keys: dict = {"lubrication_factor": value}
+        if value > 0 and tangential:
+            keys["lubrication_tangential"] = True
+        return keys
+    return {RAFT_KEYS[lever]: value} if lever in RAFT_KEYS else {}
+
+
 def sweep(lever: str, values: list[float], reference_value: float, scene: str, rate: float,
-          sector: float, run: dict, workdir: Path, keep: bool) -> None:
+          sector: float, run: dict, workdir: Path, keep: bool, tangential: bool = False) -> None:
     workdir.mkdir(parents=True, exist_ok=True)
     points = []
     for value in values:
-        raft = {RAFT_KEYS[lever]: value} if lever in RAFT_KEYS else {}
+        raft = lever_keys(lever, value, tangential)
         path = scene_copy(workdir, scene, raft)
         at_rate = value if lever == "rate" else rate
         at_sector = value if lever == "sector" else sector
@@ -112,6 +129,8 @@ def sweep(lever: str, values: list[float], reference_value: float, scene: str, r
                    f"{p['slip']:>6.3f} +- {p['slip_se']:.3f} {p['cpu_s_per_strain']:>12.0f}"
                    f"{mark}")
     if keep:
+        if lever == "lubrication":
+            run = {**run, "lubrication_tangential": tangential}
         figures = {"lever": lever, "scene": scene, "reference_value": reference[lever],
                    "rate_gamma_m_t_c": rate, "sector_angle_rad": sector, **run,
                    "points": points}
@@ -141,17 +160,19 @@ def common(func):
 
 def _run(lever: str, reference_value, values: str, scene: str, rate: float, sector: float,
          seeds: int, strain: float, settle_strain: float, blocks: int, workdir: Path,
-         keep: bool) -> None:
+         keep: bool, tangential: bool = False) -> None:
     from granular_raft.instrument.scenes.load import load_scene
 
     numbers = [float(v) for v in values.split(",")]
     raft = yaml.safe_load(load_scene(scene).yaml_text)["raft"]
     # float(): PyYAML reads "1.0e4" (no sign in the exponent) as a string
     ref = float({"stiffness": raft.get("stiffness_number", 1e4), "rate": min(numbers),
-                 "sector": raft["sector_angle_rad"], "drag": raft.get("drag_factor", 0.5)}[lever]
+                 "sector": raft["sector_angle_rad"], "drag": raft.get("drag_factor", 0.5),
+                 "lubrication": raft.get("lubrication_factor", 0.0),
+                 "restitution": raft.get("restitution", 0.6)}[lever]
                 ) if reference_value is None else reference_value
     run = {"seeds": seeds, "strain": strain, "settle_strain": settle_strain, "blocks": blocks}
-    sweep(lever, numbers, ref, scene, rate, sector, run, workdir, keep)
+    sweep(lever, numbers, ref, scene, rate, sector, run, workdir, keep, tangential)
 
 
 @click.group()
@@ -185,6 +206,21 @@ def sector(**kw) -> None:
 def drag(**kw) -> None:
     """Translational drag factor (drag = factor * 3 pi eta d; reference: the scene's)."""
     _run("drag", None, **kw)
+
+
+@main.command()
+@common
+def restitution(**kw) -> None:
+    """Restitution of the contact dashpot (reference: the scene's)."""
+    _run("restitution", None, **kw)
+
+
+@main.command()
+@common
+@click.option("--normal-only", is_flag=True, help="the squeeze film alone (no tangential term)")
+def lubrication(normal_only: bool, **kw) -> None:
+    """Lubrication factor f, tangential term on unless --normal-only (reference: the scene's)."""
+    _run("lubrication", None, tangential=not normal_only, **kw)
 
 
 if __name__ == "__main__":

@@ -55,6 +55,20 @@ def test_help_version_and_procedures_import_no_numba_and_no_emulator(args: list[
     assert seen["heavy"] == [], f"rheo {' '.join(args)} imported {seen['heavy']}"
 
 
+def test_scenes_attaches_only_itself_and_imports_no_engine() -> None:
+    """``rheo scenes`` reads the scene files: no server, numba, scipy or h5py (it took
+    8.7 s on a loaded host when every instrument command was attached at once)."""
+    if importlib.util.find_spec("granular_raft.instrument") is None:
+        pytest.skip("no emulator")
+    text, seen = probe("scenes")
+    assert seen["code"] in (0, None) and "raft-dem-0.76" in text
+    engines = [name for name in seen["heavy"]
+               if name.split(".")[0] in {"numba", "scipy", "h5py"}
+               or name.startswith(("granular_raft.instrument.server",
+                                   "granular_raft.instrument.cli.serve"))]
+    assert engines == [], engines
+
+
 def test_help_lists_the_emulators_commands_without_importing_it() -> None:
     text, _ = probe("--help")
     listed = {line.split()[0] for line in text.split("Commands:")[1].splitlines()
@@ -75,6 +89,9 @@ def test_the_launchers_table_matches_the_emulators_commands() -> None:
     assert set(group.commands) == set(INSTRUMENT_COMMANDS)
     for name, command in group.commands.items():
         assert command.get_short_help_str(200) == INSTRUMENT_COMMANDS[name], name
+    one = click.Group()
+    register(one, "scenes")
+    assert set(one.commands) == {"scenes"}
 
 
 def test_version_is_the_installed_one() -> None:

@@ -9,10 +9,41 @@ importing this package; keep the two in step (a test compares them).
 
 from __future__ import annotations
 
+import importlib
+
 import click
 
 
-@click.group()
+class LazyGroup(click.Group):
+    """A click group whose subcommands are imported when one is asked for (or listed):
+    ``lazy`` maps a name to (module, attribute)."""
+
+    def __init__(self, *args, lazy: dict[str, tuple[str, str]] | None = None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.lazy = dict(lazy or {})
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(set(self.commands) | set(self.lazy))
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in self.commands and cmd_name in self.lazy:
+            module, attribute = self.lazy[cmd_name]
+            self.add_command(getattr(importlib.import_module(module), attribute), cmd_name)
+        return super().get_command(ctx, cmd_name)
+
+
+SIM_COMMANDS = {
+    "shortcuts": ("granular_raft.instrument.rafts.bingham.shortcuts_cli", "shortcuts"),
+    "dem": ("granular_raft.instrument.rafts.dem.cli", "sim_dem"),
+    "flow-curve": ("granular_raft.instrument.flowcurve.cli", "sim_flow_curve"),
+}
+BENCH_COMMANDS = {
+    "dem": ("granular_raft.instrument.rafts.dem.cli", "bench_dem"),
+    "fidelity": ("granular_raft.instrument.fidelity.cli", "bench_fidelity"),
+}
+
+
+@click.group(cls=LazyGroup, lazy=SIM_COMMANDS)
 def sim() -> None:
     """Run one physics engine of the emulator on its own."""
     from granular_raft.instrument import jit_cache
@@ -20,7 +51,7 @@ def sim() -> None:
     jit_cache.refresh()
 
 
-@click.group()
+@click.group(cls=LazyGroup, lazy=BENCH_COMMANDS)
 def bench() -> None:
     """Benchmarks of the emulator's engines (print figures, never assert them)."""
     from granular_raft.instrument import jit_cache
@@ -58,29 +89,20 @@ def scenes() -> None:
         click.echo(f"{name:<{width}}  {line}")
 
 
-def register(group: click.Group) -> None:
-    """Attach the instrument commands to ``group``."""
-    from granular_raft.instrument.cli.serve import serve
-    from granular_raft.instrument.rafts.bingham.shortcuts_cli import shortcuts
+TOP_COMMANDS: dict[str, tuple[str, str]] = {
+    "serve": ("granular_raft.instrument.cli.serve", "serve"),
+    "scenes": (__name__, "scenes"),
+    "sim": (__name__, "sim"),
+    "bench": (__name__, "bench"),
+    "calibrate": ("granular_raft.instrument.calibrate.cli", "calibrate"),
+}
+"""The commands ``register`` adds: name -> (module, attribute), imported only when added."""
 
-    group.add_command(serve)
-    group.add_command(scenes)
-    sim.add_command(shortcuts)
-    try:
-        from granular_raft.instrument.rafts.dem.cli import bench_dem, sim_dem
-    except ImportError:  # DEM engine not built yet
-        pass
-    else:
-        sim.add_command(sim_dem, "dem")
-        bench.add_command(bench_dem, "dem")
-        from granular_raft.instrument.flowcurve.cli import sim_flow_curve
 
-        sim.add_command(sim_flow_curve, "flow-curve")
-        from granular_raft.instrument.calibrate.cli import calibrate
-
-        group.add_command(calibrate)
-        from granular_raft.instrument.fidelity.cli import bench_fidelity
-
-        bench.add_command(bench_fidelity, "fidelity")
-    group.add_command(sim)
-    group.add_command(bench)
+def register(group: click.Group, name: str | None = None) -> None:
+    """Attach the instrument commands to ``group``: all of them, or only ``name`` (so that
+    ``rheo scenes`` does not import the server, the liquid and numba's kernels)."""
+    for command_name, (module, attribute) in TOP_COMMANDS.items():
+        if name is None or command_name == name:
+            group.add_command(getattr(importlib.import_module(module), attribute),
+                              command_name)

@@ -5,7 +5,8 @@ the original, so that a kill at any moment leaves either the old file or the new
 file holds series and profiles, no snapshots: a copy costs milliseconds). A task is stored
 as soon as it finishes; a rerun with the same file reads which tasks are there and skips
 them. The file holds one spec and one sector configuration: a rerun with other settings is
-refused, naming the first that differs.
+refused, naming the first that differs (a field the file does not hold, because the engine
+gained it later, counts at its default: its mechanism off, as when the file was written).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import shutil
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict
+from dataclasses import MISSING, asdict, fields
 from pathlib import Path
 
 import h5py
@@ -35,6 +36,14 @@ class FlowCurveFileError(ValueError):
 
 def _config_dict(cfg: DemConfig) -> dict:
     return {k: v for k, v in asdict(cfg).items() if k != "source"}
+
+
+def _later_defaults() -> dict:
+    """DemConfig's fields that have a default, at that default (JSON-normalised). A field
+    added to the engine later gets a default that reproduces the physics before it (its
+    mechanism off), so a file written before the field existed holds that default."""
+    return json.loads(json.dumps({f.name: f.default for f in fields(DemConfig)
+                                  if f.default is not MISSING and f.name != "source"}))
 
 
 class FlowCurveFile:
@@ -107,11 +116,12 @@ class FlowCurveFile:
                     f"{self.path} holds a flow curve with {key} = {spec_old.get(key)!r}, "
                     f"asked {value!r}: rerun with the file's settings or give another --out")
         new = json.loads(json.dumps(_config_dict(cfg)))
+        old = {**_later_defaults(), **cfg_old}
         for key, value in new.items():
-            if cfg_old.get(key) != value:
+            if old.get(key) != value:
                 raise FlowCurveFileError(
                     f"{self.path} holds a flow curve of another sector ({key} = "
-                    f"{cfg_old.get(key)!r}, scene gives {value!r}); give another --out")
+                    f"{old.get(key)!r}, scene gives {value!r}); give another --out")
 
     def store_task(self, res: TaskResult) -> None:
         """Add one finished task (replacing a stored one of the same name)."""

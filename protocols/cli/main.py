@@ -44,23 +44,14 @@ class RheoGroup(click.Group):
     in one line and exit status 130.
     """
 
-    _attached = False
-
     def _lazy(self) -> dict[str, str]:
         """The emulator's commands not attached yet: name -> short help."""
-        if self._attached:
-            return {}
         return {name: text for name, text in instrument_commands().items()
                 if name not in self.commands}
 
-    def _attach(self) -> None:
-        if not self._attached:
-            self._attached = True
-            attach_instrument_commands(self)
-
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         if cmd_name not in self.commands and cmd_name in self._lazy():
-            self._attach()
+            attach_instrument_commands(self, cmd_name)  # that one only: each imports its own
         return super().get_command(ctx, cmd_name)
 
     def list_commands(self, ctx: click.Context) -> list[str]:

@@ -62,14 +62,15 @@ def instrument_commands() -> dict[str, str]:
     return dict(INSTRUMENT_COMMANDS) if instrument_installed() else {}
 
 
-def attach_instrument_commands(group: click.Group) -> bool:
-    """Add the emulator's commands (``serve``, ``sim``, ``bench``, ``scenes``) when it is
-    installed; this imports it, so call it only when one of them is asked for."""
+def attach_instrument_commands(group: click.Group, name: str | None = None) -> bool:
+    """Add the emulator's commands (``serve``, ``sim``, ``bench``, ``scenes``,
+    ``calibrate``), or only ``name``, when it is installed; this imports that part of it, so
+    call it only when one of them is asked for."""
     try:
         from granular_raft.instrument.cli import register
     except ImportError:
         return False
-    register(group)
+    register(group, name)
     return True
 
 

@@ -12,6 +12,7 @@ from dataclasses import replace
 import h5py
 import numpy as np
 import pytest
+import yaml
 from click.testing import CliRunner
 
 from granular_raft.instrument.flowcurve import pool
@@ -230,6 +231,27 @@ def test_other_settings_on_the_same_file_are_refused(tmp_path):
     res = run_cli([scene, *other, "--seeds", "1", "--out", str(out)])
     assert res.exit_code == 1
     assert "strain = 0.15, asked 0.3" in res.output
+
+
+def test_a_file_from_before_a_field_existed_resumes_at_its_default(tmp_path):
+    """A sector field the file does not hold (added to the engine later) counts at its
+    default: the file is resumed while the scene keeps it there, refused otherwise."""
+    scene, out = small_scene(tmp_path), tmp_path / "fc.h5"
+    assert run_cli([str(scene), *FAST, "--seeds", "1", "--out", str(out)]).exit_code == 0
+    with h5py.File(out, "r+") as f:
+        cfg = json.loads(f.attrs["config_json"])
+        del cfg["lubrication_tangential"], cfg["lubrication_factor"]
+        f.attrs["config_json"] = json.dumps(cfg)
+    res = run_cli([str(scene), *FAST, "--seeds", "1", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "1 of 1 tasks stored, 0 to run" in res.output
+    data = yaml.safe_load(scene.read_text())
+    data["raft"]["lubrication_factor"] = 0.5
+    wet = tmp_path / "wet.yaml"
+    wet.write_text(yaml.safe_dump(data))
+    res = run_cli([str(wet), *FAST, "--seeds", "1", "--out", str(out)])
+    assert res.exit_code == 1
+    assert "another sector (lubrication_factor = 0.0, scene gives 0.5)" in res.output
 
 
 def test_pool_of_two_gives_the_bits_of_one_process(tmp_path):

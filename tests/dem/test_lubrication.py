@@ -86,6 +86,101 @@ def test_force_is_normal_cut_off_and_regularised() -> None:
     assert touch and wet_fx - dry_fx == pytest.approx(-xi_min * 1e-3, rel=1e-9)
 
 
+def sliding(c: tuple, ri: float, rj: float, gap: float, v_t: float, wi: float = 0.0,
+            wj: float = 0.0) -> tuple[float, float, float, float, bool]:
+    """(fx, fy, ti, tj, touch) of a pair along x (t = +y) at surface gap ``gap`` (m), i
+    sliding at ``v_t`` (m/s) along +y relative to j, spins wi, wj (rad/s)."""
+    dx = ri + rj + gap
+    fx, fy, ti, tj, _, _, _, touch = pair_contact(dx, 0.0, dx * dx, ri, rj, 0.0, v_t, wi, wj,
+                                                  1e9, 0.0, 0.0, 1e-7, c[0], c[1])
+    return fx, fy, ti, tj, touch
+
+
+def xi_t(factor: float, ri: float, rj: float, h: float) -> float:
+    """Jeffrey & Onishi's leading sliding resistance, written from the paper's form
+    6 pi eta a_i 4 l (2 + l + 2 l^2) / (15 (1 + l)^3) ln(1 / xi), l = a_j / a_i,
+    xi = 2 h / (a_i + a_j)."""
+    lam = rj / ri
+    y_a = 4.0 * lam * (2.0 + lam + 2.0 * lam * lam) / (15.0 * (1.0 + lam) ** 3)
+    return factor * 6.0 * math.pi * ETA * ri * y_a * math.log((ri + rj) / (2.0 * h))
+
+
+@pytest.mark.parametrize("gap_frac", [0.002, 0.02, 0.049])
+@pytest.mark.parametrize("ratio", [1.0, 0.7])
+def test_sliding_pair_feels_the_two_sphere_shearing_film(gap_frac: float, ratio: float) -> None:
+    """F_t = -xi_t v_t along t on i (the opposite on j), torques l_i F_t and l_j F_t at the
+    gap's mid-point; for equal spheres xi_t = f 6 pi eta (a / 6) ln(a / h)."""
+    c = coeffs(lubrication_factor=0.5, lubrication_tangential=True, **QUIET)
+    ri, rj = R, ratio * R
+    gap = gap_frac * (ri + rj)
+    fx, fy, ti, tj, touch = sliding(c, ri, rj, gap, 2e-3)
+    expected = -xi_t(0.5, ri, rj, gap) * 2e-3
+    if ratio == 1.0:
+        assert expected == pytest.approx(-0.5 * 6 * math.pi * ETA * R / 6 * math.log(R / gap)
+                                         * 2e-3, rel=1e-12)
+    assert fy == pytest.approx(expected, rel=1e-9) and fx == 0.0 and not touch
+    assert ti == pytest.approx((ri + 0.5 * gap) * expected, rel=1e-9)
+    assert tj == pytest.approx((rj + 0.5 * gap) * expected, rel=1e-9)
+    # the sliding velocity includes the spins: rolling on each other without sliding
+    # (w_i l_i + w_j l_j = -v_t) feels no shearing film
+    li, lj = ri + 0.5 * gap, rj + 0.5 * gap
+    assert sliding(c, ri, rj, gap, 2e-3, -1e-3 / li, -1e-3 / lj)[1] == pytest.approx(
+        0.0, abs=1e-12 * abs(expected))
+    # beyond the range nothing; without the switch no tangential force at all
+    assert sliding(c, ri, rj, 0.051 * (ri + rj), 2e-3)[:4] == (0.0, 0.0, 0.0, 0.0)
+    normal_only = coeffs(lubrication_factor=0.5, **QUIET)
+    assert sliding(normal_only, ri, rj, gap, 2e-3)[:4] == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_shearing_film_in_overlap_adds_to_friction_outside_its_cap() -> None:
+    """In overlap xi_t(h_min) v_t acts on top of the Coulomb-capped friction."""
+    fr = dict(QUIET, friction=0.1)
+    wet = coeffs(lubrication_factor=0.5, lubrication_tangential=True, **fr)
+    dry = coeffs(**fr)
+    overlap = -1e-3 * 2 * R
+    w_fx, w_fy, w_ti, _, w_touch = sliding(wet, R, R, overlap, 0.05)
+    d_fx, d_fy, d_ti, _, d_touch = sliding(dry, R, R, overlap, 0.05)
+    assert w_touch and d_touch
+    film = -xi_t(0.5, R, R, 1e-3 * 2 * R) * 0.05
+    assert w_fy - d_fy == pytest.approx(film, rel=1e-9)
+    assert abs(d_fy) == pytest.approx(0.1 * abs(d_fx), rel=1e-9)  # friction at its cap
+    assert abs(w_fy) > abs(d_fy) and w_ti - d_ti == pytest.approx((R - 0.5 * overlap) * film,
+                                                                  rel=1e-9)
+
+
+def test_sliding_pair_loses_energy_and_keeps_its_momenta() -> None:
+    """Two free disks passing each other at a small gap: the film turns sliding into spin
+    and heat; kinetic energy only falls, linear and angular momentum (orbit + spin,
+    I = 0.4 m a^2) are conserved to rounding."""
+    cfg = make_cfg(lubrication_factor=1.0, lubrication_tangential=True, **QUIET)
+    rm = mid_radius(cfg)
+    th = 0.5 * cfg.sector_angle_rad
+    e_r = np.array([math.cos(th), math.sin(th)])
+    e_t = np.array([-e_r[1], e_r[0]])
+    gap0 = 0.01 * 2 * R
+    xy = np.array([(rm - R - gap0 / 2) * e_r, (rm + R + gap0 / 2) * e_r])
+    vel = np.array([0.5e-3 * e_t, -0.5e-3 * e_t])
+    raft = DemRaft.from_disks(cfg, xy, [R, R], velocities=vel)
+    m = sphere_mass_kg(np.array([2 * R]), 1050.0)[0]
+
+    def momenta() -> tuple[np.ndarray, float, float]:
+        s = raft.state()
+        p = m * s.velocities_m_s.sum(axis=0)
+        x, v = s.positions_m, s.velocities_m_s
+        orbit = m * float(np.sum(x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]))
+        spin = 0.4 * m * R * R * float(np.sum(s.spins_rad_s))
+        return p, orbit + spin, float(np.sum(s.spins_rad_s ** 2))
+
+    p0, l0, _ = momenta()
+    res = raft.run(400, raft.dt_s, 0.0, sample_every=1)
+    p1, l1, spins2 = momenta()
+    ke = res.samples[:, L.S_KE]
+    assert np.all(np.diff(ke) <= 1e-12 * ke[0]) and ke[-1] < 0.999 * ke[0]
+    assert spins2 > 0.0  # the film spun them up
+    assert np.allclose(p1, p0, atol=1e-9 * m * 1e-3)
+    assert l1 == pytest.approx(l0, rel=1e-9)
+
+
 def test_attraction_does_not_turn_repulsive_beyond_its_range() -> None:
     """Lubrication reaching further than the capillary attraction: between the two ranges
     only lubrication acts (no extrapolated negative attraction)."""
@@ -287,6 +382,9 @@ def test_physics_key_ignores_lubrication_while_it_is_off() -> None:
     on = changed(lubrication_factor=0.5)
     assert on != "4c047e07273e9e627dd87b77d4d00451"
     assert changed(lubrication_factor=0.5, lubrication_min_gap_frac=0.01) != on
+    # the tangential term is part of the mechanism: ignored while it is off, keyed when on
+    assert changed(lubrication_tangential=True) == "4c047e07273e9e627dd87b77d4d00451"
+    assert changed(lubrication_factor=0.5, lubrication_tangential=True) != on
 
 
 def test_lubricated_run_is_bit_identical_on_one_or_two_threads() -> None:

@@ -42,7 +42,8 @@ NOT_PHYSICS = ("source", "sector_angle_rad", "neighbour_skin_frac", "max_overlap
 """DemConfig fields left out of the key: labels, the sector angle (a lever with its own
 measurement) and settings that change the speed or the failure threshold, not the results."""
 NEUTRAL: Mapping[str, tuple[float, tuple[str, ...]]] = {
-    "lubrication_factor": (0.0, ("lubrication_range_frac", "lubrication_min_gap_frac")),
+    "lubrication_factor": (0.0, ("lubrication_range_frac", "lubrication_min_gap_frac",
+                                 "lubrication_tangential")),
 }
 """Switch field -> (its off value, the fields that only matter when it is on). A sector whose
 switch is off has the switch and those fields dropped from its key."""

@@ -38,7 +38,7 @@ class Params(NamedTuple):
     wall_th0: np.ndarray  # (n_moving,) its angle at wall angle 0 (rad)
     # lubrication constants (lubrication.lubrication_args) or None when it is off: a
     # type, not a value, so that the loops are compiled without it then
-    lub: tuple[float, float, float] | None
+    lub: tuple[float, float, float, float] | None
 
 
 class Flow(NamedTuple):

@@ -100,6 +100,11 @@ DEM_RAFT_FIELDS: tuple[Field, ...] = (
           note="smallest gap (fraction of a_i + a_j) in the lubrication force, also used in "
                "overlap; assumption: 0.14 um at d = 140 um, the low end of the 0.1-1 um "
                "roughness of polystyrene beads"),
+    Field("lubrication_tangential", "bool", default=False,
+          note="with lubrication on, add the shearing film's resistance to sliding = factor * "
+               "6 pi eta g ln((a_i + a_j) / 2h), g = a / 6 for equal spheres (Jeffrey & "
+               "Onishi 1984, leading term of Y^A_11; rotation couplings folded into the "
+               "sliding velocity at the gap's mid-point: an assumption)"),
     Field("dt_safety_factor", "float", default=50.0, minimum=1.0,
           note="dt = shortest contact time / factor; REFERENCE.md: ~50"),
     Field("dt_s", "float", optional=True, minimum=0.0, exclusive_minimum=True,
@@ -156,6 +161,7 @@ class DemConfig:
     lubrication_factor: float = 0.0
     lubrication_range_frac: float = 0.05
     lubrication_min_gap_frac: float = 1e-3
+    lubrication_tangential: bool = False
     source: str = "<unknown>"
 
     @property
@@ -294,5 +300,6 @@ def dem_config_from_section(
         max_overlap_stop_frac=r["max_overlap_stop_frac"],
         lubrication_factor=r["lubrication_factor"],
         lubrication_range_frac=r["lubrication_range_frac"],
-        lubrication_min_gap_frac=r["lubrication_min_gap_frac"], source=source,
+        lubrication_min_gap_frac=r["lubrication_min_gap_frac"],
+        lubrication_tangential=r["lubrication_tangential"], source=source,
     )

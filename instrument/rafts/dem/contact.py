@@ -27,6 +27,10 @@ The returned force acts on i (the force on j is its opposite), torques are about
   h_min = epsilon d_ij (Kim & Karrila 1991, leading term of the normal resistance; lubrication.py,
   docs/dem-lubrication.md). In overlap xi(h_min) acts in addition to the dashpot; it is a
   hydrodynamic force, not a solid load, so it is not counted in the Coulomb and rolling caps.
+  With the tangential term, F = -xi_t(h) v_t t on i, v_t the sliding velocity at the gap's
+  mid-point (spins included, as for friction), xi_t the leading logarithmic term of the
+  shearing resistance (lubrication.tangential_xi); in overlap xi_t(h_min) is added to the
+  capped friction, outside the cap.
 """
 
 from __future__ import annotations
@@ -48,8 +52,10 @@ from granular_raft.instrument.rafts.dem.layout import (
     ZETA_N,
 )
 from granular_raft.instrument.rafts.dem.lubrication import (
+    contact_tangential_xi,
     contact_xi,
     gap_force,
+    gap_tangential,
     lubrication_on,
     lubrication_range,
 )
@@ -107,7 +113,12 @@ def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, inv_m_sum, ht, hr, dt, c,
             # apart, within the lubrication or capillary range (each force cut at its own
             # range, zero beyond both): no spring history
             fa = gap_force(lub, delta, rsum, ri, rj, vrx * nx + vry * ny, cohf, cohr)
-            return fa * nx, fa * ny, 0.0, 0.0, 0.0, 0.0, 0.0, False
+            li = ri - 0.5 * delta  # lever arms to the gap's mid-point, l_i + l_j = r
+            lj = rj - 0.5 * delta
+            fth = gap_tangential(lub, delta, rsum, ri, rj,
+                                 -vrx * ny + vry * nx + wi * li + wj * lj)
+            return (fa * nx - fth * ny, fa * ny + fth * nx, li * fth, lj * fth, 0.0, 0.0, 0.0,
+                    False)
         # within the capillary range but apart: attraction only, no spring history
         fa = fcoh + delta * (cohf / cohr)  # = F_c (1 - gap / (lambda d_ij)), no division
         return fa * nx, fa * ny, 0.0, 0.0, 0.0, 0.0, 0.0, False
@@ -147,11 +158,13 @@ def pair_contact(dx, dy, r2, ri, rj, vrx, vry, wi, wj, inv_m_sum, ht, hr, dt, c,
             mr = mmax if mr > 0.0 else -mmax
             xr = -mr / kr
     fnet = fn - fcoh
+    fts = ft  # friction plus, with the tangential lubrication term, the film's shear
     if lubrication_on(lub):
         fnet += contact_xi(lub, ri, rj, rsum) * vn
-    fx = -fnet * nx - ft * ny
-    fy = -fnet * ny + ft * nx
-    return fx, fy, li * ft + mr, lj * ft - mr, xt, xr, delta, True
+        fts = ft - contact_tangential_xi(lub, ri, rj, rsum) * vt
+    fx = -fnet * nx - fts * ny
+    fy = -fnet * ny + fts * nx
+    return fx, fy, li * fts + mr, lj * fts - mr, xt, xr, delta, True
 
 
 @njit(cache=True, error_model="numpy")

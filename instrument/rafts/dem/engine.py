@@ -39,7 +39,8 @@ class DemRaft(RaftSystem):
         super().__init__(cfg, xy, radii, walls, velocities, spins)
         self.contact_time_s = contact_time_s(cfg, self.m_min_kg)
         self.dt_s, self.dt_limit_s = choose_dt(cfg, self.m_min_kg, self.drag_rate_per_s,
-                                               self.lubrication_xi_max_kg_s)
+                                               self.lubrication_xi_max_kg_s,
+                                               self.lubrication_xi_t_max_kg_s)
         self.ugrid, self.wgrid = surface_grid(None, cfg.r_in_m, cfg.r_out_m)
         self.time_s = 0.0
         self.omega = 0.0

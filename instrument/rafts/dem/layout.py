@@ -33,14 +33,15 @@ H_COLS = 2
 S_TIME, S_TORQUE, S_TORQUE_FIXED, S_KE, S_OVERLAP, S_CONTACTS, S_MAXSPEED = range(7)
 S_COLS = 7
 
-# parameter vector prm[...]; LUB_C, LUB_RANGE, LUB_MIN: lubrication (contact.py), its
+# parameter vector prm[...]; LUB_C, LUB_RANGE, LUB_MIN, LUB_T: lubrication (contact.py), its
 # coefficient lubrication_factor * 6 pi eta (Pa s), range and smallest gap (fractions of
-# R_i + R_j); LUB_C = 0 switches it off
+# R_i + R_j), the tangential term's coefficient (Pa s, 0 without it); LUB_C = 0 switches
+# lubrication off
 (K_N, K_T_RATIO, ZETA_N, G_T_RATIO, MU, MU_R, HERTZ, HERTZ_REF, COH_F, COH_RANGE,
  DRAG_C, DRAG_ROT_C, SECTOR, COS_S, SIN_S, SKIN, R_BACK_IN, R_BACK_OUT, BACKSTOP,
  GRID_R0, GRID_DR, GRID_NR, GRID_NT, GRID_DT, U_R0, U_DRINV, U_N, OVERLAP_STOP,
- R_ESC_IN, R_ESC_OUT, SIGMA, LUB_C, LUB_RANGE, LUB_MIN) = range(34)
-N_PRM = 34
+ R_ESC_IN, R_ESC_OUT, SIGMA, LUB_C, LUB_RANGE, LUB_MIN, LUB_T) = range(35)
+N_PRM = 35
 
 # status codes returned by the stepper (the last two only inside the team stepper)
 OK, ERR_OVERLAP, ERR_NONFINITE, ERR_ESCAPED, ERR_CAPACITY, ERR_SPEED, NEED_BUILD, ABORTED = (

@@ -80,6 +80,7 @@ class RaftSystem:
             self.drag_c * r_min / self.m_min_kg,
             self.drag_rot_c * r_min**3 * 10.0 / (self.m_min_kg * 4.0 * r_min**2))
         self.lubrication_xi_max_kg_s = lubrication_xi_bound(cfg, r_min)
+        self.lubrication_xi_t_max_kg_s = tangential_xi_bound(cfg, r_min)
         self.prm = parameter_vector(cfg, self.grid, skin, self.drag_c, self.drag_rot_c)
 
     @property
@@ -106,6 +107,17 @@ def lubrication_xi_bound(cfg: DemConfig, r_min_m: float) -> float:
     if cfg.lubrication_factor <= 0:
         return 0.0
     return lubrication_coefficient(cfg) * 4.0 / 27.0 * r_min_m / cfg.lubrication_min_gap_frac
+
+
+def tangential_xi_bound(cfg: DemConfig, r_min_m: float) -> float:
+    """Bound (kg/s) on the sliding resistance xi_t(h_min) of any pair of the lightest disk,
+    for the dt limit: g = 4 a_i a_j (2 a_i^2 + a_i a_j + 2 a_j^2) / (15 (a_i + a_j)^3) rises
+    with a_j towards 8 a_i / 15, so xi_t <= c (8 / 15) a_i ln(1 / (2 eps)); 0 when the term
+    is off."""
+    if cfg.lubrication_factor <= 0 or not cfg.lubrication_tangential:
+        return 0.0
+    return (lubrication_coefficient(cfg) * 8.0 / 15.0 * r_min_m
+            * math.log(1.0 / (2.0 * cfg.lubrication_min_gap_frac)))
 
 
 def parameter_vector(cfg: DemConfig, grid: CellGrid, skin_m: float, drag_c: float,
@@ -145,4 +157,5 @@ def parameter_vector(cfg: DemConfig, grid: CellGrid, skin_m: float, drag_c: floa
     p[L.LUB_C] = lubrication_coefficient(cfg)
     p[L.LUB_RANGE] = cfg.lubrication_range_frac
     p[L.LUB_MIN] = cfg.lubrication_min_gap_frac
+    p[L.LUB_T] = lubrication_coefficient(cfg) if cfg.lubrication_tangential else 0.0
     return p

@@ -16,7 +16,8 @@ Lubrication (when on) acts along the normal in parallel with the dashpot: the pe
 normal damping eigenvalue becomes 2 (gamma_n + xi_max) / m, xi_max the bound on the
 lubrication resistance at the smallest gap of a pair of the lightest disk
 (system.lubrication_xi_bound). It acts within its range, not only in contact, but a disk has
-at most Z_MAX such neighbours as well.
+at most Z_MAX such neighbours as well. The tangential lubrication term acts in parallel with
+the tangential dashpot: 7 (gamma_t + xi_t,max) / m (system.tangential_xi_bound).
 
 Default dt: t_c / dt_safety_factor; with lubrication on, lowered to DEFAULT_LIMIT_FRACTION
 of the limit where that is smaller (a strong lubrication at a small gap). Any other dt above
@@ -51,24 +52,29 @@ def contact_time_s(cfg: DemConfig, m_min_kg: float) -> float:
 
 
 def stability_limit_s(cfg: DemConfig, m_min_kg: float, drag_rate_per_s: float,
-                      lubrication_xi_kg_s: float = 0.0) -> float:
+                      lubrication_xi_kg_s: float = 0.0,
+                      lubrication_xi_t_kg_s: float = 0.0) -> float:
     """Conservative stability limit of dt (s), see the module docstring;
-    ``lubrication_xi_kg_s`` the bound on a pair's lubrication resistance (0: off)."""
+    ``lubrication_xi_kg_s``, ``lubrication_xi_t_kg_s`` the bounds on a pair's normal and
+    sliding lubrication resistance (kg/s, 0: off)."""
     k = stiffness_for_timing(cfg, HERTZ_STABILITY_OVERLAP)
     kt = cfg.tangential_stiffness_ratio * k
     zeta = damping_ratio(cfg.restitution)
     gn = 2.0 * zeta * math.sqrt(k * 0.5 * m_min_kg)
     gt = cfg.tangential_damping_ratio * gn
     lam_k = Z_MAX * max(2.0 * k, 7.0 * kt) / m_min_kg
-    lam_c = Z_MAX * max(2.0 * (gn + lubrication_xi_kg_s), 7.0 * gt) / m_min_kg + drag_rate_per_s
+    lam_c = (Z_MAX * max(2.0 * (gn + lubrication_xi_kg_s), 7.0 * (gt + lubrication_xi_t_kg_s))
+             / m_min_kg + drag_rate_per_s)
     return (math.sqrt(lam_c * lam_c + 4.0 * lam_k) - lam_c) / lam_k
 
 
 def choose_dt(cfg: DemConfig, m_min_kg: float, drag_rate_per_s: float,
-              lubrication_xi_kg_s: float = 0.0) -> tuple[float, float]:
+              lubrication_xi_kg_s: float = 0.0,
+              lubrication_xi_t_kg_s: float = 0.0) -> tuple[float, float]:
     """(dt, limit): the configured dt or t_c / safety (with lubrication on, capped at
     DEFAULT_LIMIT_FRACTION of the limit); ValueError for a dt above the limit."""
-    limit = stability_limit_s(cfg, m_min_kg, drag_rate_per_s, lubrication_xi_kg_s)
+    limit = stability_limit_s(cfg, m_min_kg, drag_rate_per_s, lubrication_xi_kg_s,
+                              lubrication_xi_t_kg_s)
     if cfg.dt_s is None:
         dt = contact_time_s(cfg, m_min_kg) / cfg.dt_safety_factor
         if dt > limit and lubrication_xi_kg_s > 0.0:
