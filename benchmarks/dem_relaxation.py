@@ -79,7 +79,9 @@ def relax_one(cfg, seed: int, rate: float, shear_strain: float, relax_t_c: float
 
 
 def first_below(times: np.ndarray, excess: np.ndarray, level: float) -> float:
-    """First time (t_c) the excess stress is below ``level`` (linear between windows)."""
+    """First time (t_c) the excess stress is below ``level`` (linear between windows); the
+    first window's mid-time when it is below already there (the decay is not resolved: the
+    time is at most one window)."""
     below = np.nonzero(excess < level)[0]
     if below.size == 0:
         return float("nan")
@@ -118,6 +120,9 @@ def main(scene: str, gap: str, rate: float, seeds: str, sector: float, shear_str
                    f"{run['tau_residual_over_sigma']:.4f}"
                    f"; excess down to 1/2 at {run['t_half_t_c']:.2f} t_c, to 1/e at "
                    f"{run['t_1_over_e_t_c']:.2f} t_c; excess {marks}; {run['cpu_s']:.0f} CPU s")
+    if any(r["t_half_t_c"] <= 0.5 * window for r in runs):
+        click.echo(f"note: the excess fell below 1/2 within the first window: the decay is "
+                   f"faster than --window {window:g} t_c (not resolved)")
     halves = [r["t_half_t_c"] for r in runs]
     es = [r["t_1_over_e_t_c"] for r in runs]
     click.echo(f"pooled: t_1/2 = {np.mean(halves):.2f} t_c, t_1/e = {np.mean(es):.2f} t_c "
