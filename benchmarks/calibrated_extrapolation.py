@@ -1,0 +1,84 @@
+"""The calibrated rung's law against a face-value flow curve, point by point.
+
+Reads a `rheo sim flow-curve` file of a DEM scene (combined: run to its end, or once with
+`--no-run`) and the calibration table of the scene's
+physics (shipped or cached), fits the law the calibrated rung uses to that table's points of
+one gap (Bingham per gap by default), and prints at every rate of the flow curve the DEM's
+steady wall stress with its SE, the law's wall stress at the same wall speed, and their
+difference in per cent and in SEs, marking the rates outside the table's fitted range (where
+the rung extrapolates). It answers whether the rate lever (a table measured at faster rates)
+stands for the paper's slower rates. Asserts nothing::
+
+    python benchmarks/calibrated_extrapolation.py FLOWCURVE.h5 [--law bingham] [--save]
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import click
+import h5py
+
+sys.path.insert(0, os.path.dirname(__file__))
+from results_io import save_result  # noqa: E402
+
+
+@click.command()
+@click.argument("flow_curve", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--law", type=click.Choice(["bingham", "herschel-bulkley"]), default="bingham",
+              show_default=True)
+@click.option("--save/--no-save", "keep", default=False)
+def main(flow_curve: Path, law: str, keep: bool) -> None:
+    from granular_raft.instrument.rafts.calibrated.fit import GapModel, fit_law
+    from granular_raft.instrument.rafts.calibrated.table import find_table, physics_key
+    from granular_raft.instrument.rafts.dem.scene_io import load_dem_scene
+
+    with h5py.File(flow_curve, "r") as f:
+        scene, gap = str(f.attrs["scene"]), str(f.attrs["gap"])
+        sigma = float(f.attrs["sigma_n_m"])
+        r_move = float(f.attrs["moving_wall_radius_m"])
+        r_fix = float(f.attrs["fixed_wall_radius_m"])
+        g = f["flow_curve"]
+        rows = [{k: float(g[k][i]) for k in ("rate_gamma_m_t_c", "tau_n_m", "tau_n_m_se")}
+                for i in range(len(g["rate_gamma_m_t_c"]))]
+        speeds = [float(t.attrs["wall_speed_rad_s"]) for t in f["tasks"].values()]
+        rates = [float(t.attrs["rate_gamma_m_t_c"]) for t in f["tasks"].values()]
+    speed_of = dict(zip(rates, speeds, strict=True))
+    sectors = {g_: load_dem_scene(scene, g_)[0] for g_ in ("inner", "outer")}
+    key = physics_key(sectors)
+    table = find_table(key)
+    if table is None:
+        raise click.ClickException(f"no calibration table of {scene}'s physics (key {key})")
+    fit = fit_law(table, law, gaps=(gap,))
+    low, high = fit.rate_range_gamma_m_t_c
+    model = GapModel(r_move, r_fix)
+    click.echo(f"{scene}, {gap} gap; table {key}; {fit.describe()}")
+    click.echo(f"{'gamma_m t_c':>11} {'DEM tau/sigma':>20} {'law tau/sigma':>14} "
+               f"{'law - DEM':>18}")
+    points = []
+    for row in rows:
+        rate = row["rate_gamma_m_t_c"]
+        law_tau = model.stress_n_m(speed_of[rate], fit.tau_0_n_m, fit.consistency_n_sn_m,
+                                   fit.flow_index)
+        diff = law_tau - row["tau_n_m"]
+        inside = low * (1 - 1e-9) <= rate <= high * (1 + 1e-9)
+        point = {**row, "law_tau_n_m": law_tau, "difference_percent": 100 * diff / row["tau_n_m"],
+                 "difference_se": diff / row["tau_n_m_se"], "inside_table_range": inside}
+        points.append(point)
+        click.echo(f"{rate:>11.3g} {row['tau_n_m'] / sigma:>9.4f} +- "
+                   f"{row['tau_n_m_se'] / sigma:.4f} {law_tau / sigma:>14.4f} "
+                   f"{point['difference_percent']:>+8.1f} % {point['difference_se']:>+5.1f} SE"
+                   f"{'' if inside else '  (extrapolated)'}")
+    if keep:
+        figures = {"scene": scene, "gap": gap, "table_key": key, "law": law,
+                   "fit": fit.describe(), "table_rate_range": [low, high],
+                   "flow_curve_file": flow_curve.name, "points": points}
+        note = ("The calibrated rung's law (fitted to the table's points of this gap) against "
+                "the face-value flow curve's steady wall stress at each rate.")
+        click.echo(f"wrote {save_result('calibrated-extrapolation', figures, note)}", err=True)
+
+
+if __name__ == "__main__":
+    main()
