@@ -283,7 +283,8 @@ def test_jobs_run_longest_first(plan):
 def _table(plan, seeds: int) -> CalibrationTable:
     point = CalibrationPoint(RATE, 6.4, 2e-5, 1e-6, 0.1, 0.01, seeds, 3 * seeds, 1.0)
     gaps = {g: GapCurve(0.03, 0.0345, (point,)) for g in GAPS}
-    return CalibrationTable(plan.key, SCENE, 5.9e-3, 7e-4, plan.settings(), gaps)
+    run = {**plan.settings(), "first_seed": dict(plan.base_seeds)}
+    return CalibrationTable(plan.key, SCENE, 5.9e-3, 7e-4, run, gaps)
 
 
 def test_a_table_covers_only_the_settings_rates_and_seeds_it_holds(plan):
@@ -296,6 +297,12 @@ def test_a_table_covers_only_the_settings_rates_and_seeds_it_holds(plan):
     assert "strain is 0.1, asked 0.2" in P.shortfall(table, longer, [RATE], 1)
     wider = P.make_plan(P.load_sectors(SCENE), 0.06, 0.1, 0.05, 3)
     assert "sector_angle_rad" in P.shortfall(table, wider, [RATE], 1)
+    # its points stand for the plan's only if they come from the plan's first seeds
+    assert P.other_settings(table, plan) is None and P.covers(table, "inner", RATE, 1)
+    assert not P.covers(table, "inner", RATE, 2) and not P.covers(table, "inner", 0.01, 1)
+    shifted = CalibrationTable(plan.key, SCENE, 5.9e-3, 7e-4,
+                               {**table.run, "first_seed": {"inner": 7, "outer": 1}}, table.gaps)
+    assert "first_seed" in P.other_settings(shifted, plan)
 
 
 def test_commands_of_both_working_files_are_merged_once_each():
@@ -312,3 +319,57 @@ def test_commands_of_both_working_files_are_merged_once_each():
     # the same command run three times within a second is three invocations
     quick = [{"utc": f"2026-01-01T10:00:0{k}Z", "command": run} for k in (0, 0, 1)]
     assert len(P.merge_commands([quick, quick])) == 3
+
+
+def _flow_curve_file(path, plan, gap: str, results) -> None:
+    """A file as ``rheo sim flow-curve SCENE --gap GAP`` writes it, holding ``results``."""
+    import dataclasses
+
+    from granular_raft.instrument.flowcurve.cli import flow_curve_attrs
+
+    store = FlowCurveFile(path)
+    spec = dataclasses.replace(plan.specs[gap], scene=SCENE)
+    store.open_or_create(spec, plan.cfgs[gap], flow_curve_attrs(plan.cfgs[gap], SCENE),
+                         "rheo sim flow-curve ...")
+    for res in results:
+        store.store_task(res)
+
+
+@pytest.mark.timeout(600)
+def test_adopted_flow_curve_tasks_are_not_run_again_and_a_table_grows_by_rates(
+        cache, plan, direct, tmp_path):
+    # the outer task was measured by a flow curve of the same sector: only the inner one runs
+    adopted = tmp_path / "outer-flow-curve.h5"
+    _flow_curve_file(adopted, plan, "outer", [direct["outer"][0]])
+    res = invoke("--workers", "2", "--adopt", str(adopted))
+    assert res.exit_code == 0, res.output
+    assert "1 task(s) adopted into the outer gap's working file" in res.output
+    assert "1 of 2 tasks stored, 1 to run" in res.output
+    path = cache / f"{plan.key}.json"
+    first = read_table(path)
+    assert_table_matches_direct(first, plan, direct)
+    assert f"--adopt {adopted}" in first.commands[0]["command"]
+    # a flow curve of other settings is refused, naming the option and what differs
+    other = tmp_path / "other.h5"
+    longer = P.make_plan(P.load_sectors(SCENE), OUTER_ANGLE, 0.2, 0.05, 3)
+    _flow_curve_file(other, longer, "outer", [])
+    refused = invoke("--workers", "2", "--rates", "3e-2,5e-2", "--adopt", str(other))
+    assert refused.exit_code == 2
+    assert "--adopt" in refused.output and "strain = 0.2, asked 0.1" in refused.output
+    assert read_table(path) == first
+    # the working files are gone (as for a shipped table): a new rate runs only that rate,
+    # and the table keeps its earlier points
+    for gap in GAPS:
+        (cache / f"{plan.key}-{gap}.h5").unlink()
+    grown = invoke("--workers", "2", "--rates", "3e-2,5e-2")
+    assert grown.exit_code == 0, grown.output
+    assert "measuring what it lacks and keeping its points" in grown.output
+    assert "0 of 2 tasks stored, 2 to run" in grown.output
+    table = read_table(path)
+    for gap in GAPS:
+        rates = [p.rate_gamma_m_t_c for p in table.gaps[gap].points]
+        assert rates == [RATE, 0.05]
+        assert table.gaps[gap].points[0] == first.gaps[gap].points[0]
+        assert table.gaps[gap].points[1].tau_n_m > 0
+    assert [c["command"] for c in table.commands][0] == first.commands[0]["command"]
+    assert len(table.commands) == 2 and "--rates 0.03,0.05" in table.commands[1]["command"]

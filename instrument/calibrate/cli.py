@@ -9,9 +9,11 @@ to the package's shipped tables (docs/calibrate.md).
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import click
@@ -28,11 +30,12 @@ def _g(value: float) -> str:
 
 def _command_line(scene: str, rates, seeds: int, strain: float, settle: float, blocks: int,
                   sector: float, workers: int, scheduler: str | None, ship: bool,
-                  force: bool) -> str:
+                  force: bool, adopt: Sequence[str] = ()) -> str:
     return (f"rheo calibrate {scene} --rates {','.join(_g(r) for r in rates)} --seeds {seeds} "
             f"--strain {_g(strain)} --settle-strain {_g(settle)} --blocks {blocks} "
             f"--sector {_g(sector)}"
             + (f" --scheduler {scheduler}" if scheduler else f" --workers {workers}")
+            + "".join(f" --adopt {path}" for path in adopt)
             + (" --ship" if ship else "") + (" --force" if force else ""))
 
 
@@ -54,12 +57,15 @@ def _command_line(scene: str, rates, seeds: int, strain: float, settle: float, b
                    "a local cluster")
 @click.option("--ship", is_flag=True,
               help="write the table into the package's shipped tables, not this machine's cache")
+@click.option("--adopt", "adopt", multiple=True, type=click.Path(exists=True, dir_okay=False),
+              help="a flow-curve file (rheo sim flow-curve) of this scene's sector with the "
+                   "calibration's settings: its tasks count as measured (repeatable)")
 @click.option("--force", is_flag=True,
               help="measure even if the table covers the settings, and replace working files "
                    "of other settings")
 def calibrate(scene: str, rates: str, seeds: int, strain: float, settle_strain: float,
               blocks: int, sector: float, workers: int, scheduler: str | None, ship: bool,
-              force: bool) -> None:
+              force: bool, adopt: tuple[str, ...]) -> None:
     """Measure the calibration table of SCENE's DEM sectors (both gaps' flow curves) on dask.
 
     Rates are gamma_m t_c; each (gap, rate, seed) is one task; stored tasks are skipped, so
@@ -84,6 +90,7 @@ def calibrate(scene: str, rates: str, seeds: int, strain: float, settle_strain: 
     except P.PlanError as err:
         raise click.BadParameter(str(err), param_hint=err.param) from None
     target = (SHIPPED if ship else cache_dir()) / f"{plan.key}.json"
+    kept = None
     if target.exists() and not force:
         try:
             old = read_table(target)
@@ -95,19 +102,25 @@ def calibrate(scene: str, rates: str, seeds: int, strain: float, settle_strain: 
                 _print_table(old)
                 click.echo(f"{target} already covers these settings (--force measures again)")
                 return
-            click.echo(f"{target} does not cover these settings ({reason}): measuring",
-                       err=True)
+            if P.other_settings(old, plan) is None:
+                kept = old  # same settings: its points stand, only what it lacks is run
+                click.echo(f"{target} does not cover these settings ({reason}): measuring "
+                           "what it lacks and keeping its points", err=True)
+            else:
+                click.echo(f"{target} does not cover these settings ({reason}): measuring, "
+                           "it will be replaced", err=True)
     command = _command_line(scene, rate_list, seeds, strain, settle_strain, blocks,
                             plan.cfgs["outer"].sector_angle_rad, workers, scheduler, ship,
-                            force)
+                            force, adopt)
     try:
-        stores, failed = _measure(plan, rate_list, seeds, workers, scheduler, force, command)
+        stores, failed = _measure(plan, rate_list, seeds, workers, scheduler, force, command,
+                                  kept, adopt)
         if failed:
             for name, err in failed:
                 click.echo(f"task {name} failed: {err}", err=True)
             raise click.ClickException(f"{len(failed)} task(s) failed (above); the others are "
                                        f"stored in {cache_dir()}; no table written")
-        table = _table(plan, stores)
+        table = _table(plan, stores, kept)
     except KeyboardInterrupt:
         kept = sum(len(_task_names(p)) for p in _working_paths(plan))
         stopped = click.ClickException(f"interrupted; {kept} finished task(s) kept in "
@@ -163,12 +176,46 @@ def _open_working(plan, force: bool, command: str) -> tuple[dict, dict]:
     return stores, stored
 
 
+def _adopt(plan, stores: dict, stored: dict, paths: Sequence[str]) -> None:
+    """Copy into the working files the tasks of flow-curve files (``rheo sim flow-curve``)
+    that measured what the plan asks: the same sector physics, sampling and seeds."""
+    from granular_raft.instrument.flowcurve.store import FlowCurveFile, FlowCurveFileError
+    from granular_raft.instrument.rafts.calibrated.table import GAPS
+
+    for path in paths:
+        source = FlowCurveFile(Path(path))
+        try:
+            gap = json.loads(source.attrs()["spec_json"])["gap"]
+        except (OSError, KeyError, ValueError, TypeError) as err:
+            raise click.BadParameter(f"{path}: not a flow-curve file ({err})",
+                                     param_hint="--adopt") from None
+        if gap not in GAPS:
+            raise click.BadParameter(f"{path}: its gap is {gap!r}; allowed: "
+                                     f"{', '.join(GAPS)}", param_hint="--adopt")
+        try:
+            source.check(plan.specs[gap], plan.cfgs[gap], ignore=("scene",))
+        except FlowCurveFileError as err:
+            why = re.split(r": rerun|; give another", str(err))[0]
+            raise click.BadParameter(f"{why}: not this calibration's {gap} sector and "
+                                     "settings", param_hint="--adopt") from None
+        # seeds below the gap's first are not the plan's (its seeds count up from it)
+        taken = [r for r in source.read_tasks() if r.task.name not in stored[gap]
+                 and r.task.seed >= plan.base_seeds[gap]]
+        for res in taken:
+            stores[gap].store_task(res)
+            stored[gap].add(res.task.name)
+        click.echo(f"{path}: {len(taken)} task(s) adopted into the {gap} gap's working file",
+                   err=True)
+
+
 def _measure(plan, rates, seeds: int, workers: int, scheduler: str | None, force: bool,
-             command: str) -> tuple[dict, list]:
-    """Run the tasks not yet stored; returns the working files and the failed tasks."""
+             command: str, kept=None, adopt: Sequence[str] = ()) -> tuple[dict, list]:
+    """Run the tasks neither stored nor held by ``kept`` (an earlier table of the same
+    settings); returns the working files and the failed tasks."""
     from tqdm import tqdm
 
     from granular_raft.instrument import jit_cache
+    from granular_raft.instrument.calibrate import plan as P
     from granular_raft.instrument.calibrate.run import (
         Job,
         SchedulerUnreachable,
@@ -182,7 +229,9 @@ def _measure(plan, rates, seeds: int, workers: int, scheduler: str | None, force
         stores, stored = _open_working(plan, force, command)
     except FlowCurveFileError as err:
         raise click.ClickException(str(err)) from err
-    wanted = plan.tasks(rates, seeds)
+    _adopt(plan, stores, stored, adopt)
+    wanted = [(g, t) for g, t in plan.tasks(rates, seeds)
+              if kept is None or not P.covers(kept, g, t.rate, seeds)]
     jobs = [Job(g, plan.cfgs[g], plan.specs[g], t) for g, t in wanted
             if t.name not in stored[g]]
     where = f"scheduler {scheduler}" if scheduler else f"{workers} local worker(s)"
@@ -212,10 +261,9 @@ def _measure(plan, rates, seeds: int, workers: int, scheduler: str | None, force
     return stores, failed
 
 
-def _table(plan, stores):
-    """Combine each gap's stored tasks and build the table."""
-    import json
-
+def _table(plan, stores, kept=None):
+    """Combine each gap's stored tasks and build the table (with ``kept``'s points at the
+    rates the working files lack)."""
     from granular_raft.instrument.calibrate import plan as P
     from granular_raft.instrument.flowcurve.cli import flow_curve_attrs, summarise_store
     from granular_raft.instrument.rafts.calibrated.table import GAPS
@@ -223,13 +271,17 @@ def _table(plan, stores):
     summaries, disks, commands = {}, {}, []
     for gap in GAPS:
         store = stores[gap]
-        first = store.read_tasks()[0]
-        disks[gap] = int(first.attrs["n_mobile"])
+        results = store.read_tasks()
+        if not results:  # every point of this gap is kept's
+            summaries[gap] = None
+            disks[gap] = int(kept.run["n_disks"][gap])
+            continue
+        disks[gap] = int(results[0].attrs["n_mobile"])
         summary = summarise_store(store, plan.blocks, flow_curve_attrs(plan.cfgs[gap], plan.scene),
                              None, plan.scene)
         summaries[gap] = summary
         commands.append(json.loads(store.attrs()["commands_json"]))
-    return P.build_table(plan, summaries, disks, P.merge_commands(commands))
+    return P.build_table(plan, summaries, disks, P.merge_commands(commands), kept)
 
 
 def _check_and_write(table, target: Path) -> None:

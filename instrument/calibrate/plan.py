@@ -179,20 +179,41 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
-def shortfall(table: CalibrationTable, plan: Plan, rates: Sequence[float],
-              seeds: int) -> str | None:
-    """Why ``table`` does not hold what ``plan`` asks (None when it does)."""
+def other_settings(table: CalibrationTable, plan: Plan) -> str | None:
+    """Which setting of ``table`` differs from ``plan``'s (None: its points are the plan's
+    measurements, at whatever rates and seeds it holds)."""
     for name, wanted in plan.settings().items():
         if not _same(table.run.get(name), wanted):
             return f"its {name} is {table.run.get(name)!r}, asked {wanted!r}"
+    if not _same(table.run.get("first_seed"), dict(plan.base_seeds)):
+        return f"its first_seed is {table.run.get('first_seed')!r}, asked {dict(plan.base_seeds)!r}"
+    return None
+
+
+def _point_at(points: Sequence[CalibrationPoint], rate: float) -> CalibrationPoint | None:
+    found = [p for p in points if math.isclose(p.rate_gamma_m_t_c, rate, rel_tol=1e-9)]
+    return found[0] if found else None
+
+
+def covers(table: CalibrationTable, gap: str, rate: float, seeds: int) -> bool:
+    """Whether ``table`` has ``gap``'s point at ``rate`` from at least ``seeds`` seeds."""
+    point = _point_at(table.gaps[gap].points, rate)
+    return point is not None and point.n_seeds >= seeds
+
+
+def shortfall(table: CalibrationTable, plan: Plan, rates: Sequence[float],
+              seeds: int) -> str | None:
+    """Why ``table`` does not hold what ``plan`` asks (None when it does)."""
+    other = other_settings(table, plan)
+    if other is not None:
+        return other
     for gap in GAPS:
-        points = table.gaps[gap].points
         for rate in rates:
-            found = [p for p in points if math.isclose(p.rate_gamma_m_t_c, rate, rel_tol=1e-9)]
-            if not found:
+            point = _point_at(table.gaps[gap].points, rate)
+            if point is None:
                 return f"it has no {gap}-gap point at gamma_m t_c = {rate:g}"
-            if found[0].n_seeds < seeds:
-                return (f"its {gap}-gap point at {rate:g} has {found[0].n_seeds} seed(s), "
+            if point.n_seeds < seeds:
+                return (f"its {gap}-gap point at {rate:g} has {point.n_seeds} seed(s), "
                         f"asked {seeds}")
     return None
 
@@ -240,11 +261,30 @@ def gap_curve(summary: Mapping[str, np.ndarray], cfg: DemConfig) -> GapCurve:
     return GapCurve(S.moving_wall_radius_m(cfg), S.fixed_wall_radius_m(cfg), points)
 
 
-def build_table(plan: Plan, summaries: Mapping[str, Mapping[str, np.ndarray]],
-                n_disks: Mapping[str, int], commands: Sequence[Mapping[str, str]]
-                ) -> CalibrationTable:
-    """The table of every task the working files hold (all their rates and seeds)."""
-    gaps = {g: gap_curve(summaries[g], plan.cfgs[g]) for g in GAPS}
+def _with_kept(curve: GapCurve | None, kept: GapCurve | None) -> GapCurve:
+    """``curve``'s points and those of ``kept`` at rates ``curve`` lacks, by rate."""
+    if kept is None:
+        assert curve is not None
+        return curve
+    if curve is None:
+        return kept
+    extra = [p for p in kept.points if _point_at(curve.points, p.rate_gamma_m_t_c) is None]
+    points = sorted((*curve.points, *extra), key=lambda p: p.rate_gamma_m_t_c)
+    return GapCurve(curve.moving_wall_radius_m, curve.fixed_wall_radius_m, tuple(points))
+
+
+def build_table(plan: Plan, summaries: Mapping[str, Mapping[str, np.ndarray] | None],
+                n_disks: Mapping[str, int], commands: Sequence[Mapping[str, str]],
+                kept: CalibrationTable | None = None) -> CalibrationTable:
+    """The table of every task the working files hold (all their rates and seeds), with the
+    points of ``kept`` (an earlier table of the same settings, ``other_settings``) at the
+    rates the working files do not hold: a table grows by the rates measured since. A gap
+    whose working file holds nothing (summary None) keeps ``kept``'s points."""
+    gaps = {g: _with_kept(None if summaries.get(g) is None else
+                          gap_curve(summaries[g], plan.cfgs[g]),
+                          None if kept is None else kept.gaps[g]) for g in GAPS}
+    if kept is not None:
+        commands = merge_commands([kept.commands, commands])
     run = plan.settings()
     run["seeds"] = min(p.n_seeds for c in gaps.values() for p in c.points)
     run["first_seed"] = dict(plan.base_seeds)

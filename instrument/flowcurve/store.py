@@ -97,8 +97,9 @@ class FlowCurveFile:
             f.attrs["commands_json"] = json.dumps(commands)
             return sorted(f["tasks"].keys())
 
-    def check(self, spec: FlowCurveSpec, cfg: DemConfig) -> None:
-        """FlowCurveFileError unless the file holds ``spec`` and ``cfg``."""
+    def check(self, spec: FlowCurveSpec, cfg: DemConfig, ignore: tuple[str, ...] = ()) -> None:
+        """FlowCurveFileError unless the file holds ``spec`` and ``cfg`` (the spec's fields
+        named in ``ignore`` apart, e.g. the scene's name of a file adopted by a calibration)."""
         try:
             with h5py.File(self.path, "r") as f:
                 fmt = f.attrs.get("format")
@@ -111,7 +112,7 @@ class FlowCurveFile:
             raise FlowCurveFileError(f"{self.path} is not a flow-curve file (format "
                                      f"{fmt!r}, expected {FORMAT!r}); give another --out")
         for key, value in spec.as_dict().items():
-            if spec_old.get(key) != value:
+            if key not in ignore and spec_old.get(key) != value:
                 raise FlowCurveFileError(
                     f"{self.path} holds a flow curve with {key} = {spec_old.get(key)!r}, "
                     f"asked {value!r}: rerun with the file's settings or give another --out")
