@@ -1,7 +1,9 @@
 """The calibrated rung's law against a face-value flow curve, point by point.
 
 Reads a `rheo sim flow-curve` file of a DEM scene (combined: run to its end, or once with
-`--no-run`) and the calibration table of the scene's
+`--no-run`), or the results file a flow-curve benchmark saved of one
+(benchmarks/results/*-dem-flow-curve-*.json: scene, gap and per rate tau/sigma with its SE),
+and the calibration table of the scene's
 physics (shipped or cached), fits the law the calibrated rung uses to that table's points of
 one gap (Bingham per gap by default), and prints at every rate of the flow curve the DEM's
 steady wall stress with its SE, the law's wall stress at the same wall speed, and their
@@ -9,11 +11,13 @@ difference in per cent and in SEs, marking the rates outside the table's fitted 
 the rung extrapolates). It answers whether the rate lever (a table measured at faster rates)
 stands for the paper's slower rates. Asserts nothing::
 
-    python benchmarks/calibrated_extrapolation.py FLOWCURVE.h5 [--law bingham] [--save]
+    python benchmarks/calibrated_extrapolation.py FLOWCURVE.h5|RESULTS.json [--law bingham]
+        [--save]
 """
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -27,26 +31,37 @@ from results_io import save_result  # noqa: E402
 
 @click.command()
 @click.argument("flow_curve", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--law", type=click.Choice(["bingham", "herschel-bulkley"]), default="bingham",
-              show_default=True)
+@click.option("--law", type=click.Choice(["bingham", "herschel-bulkley", "piecewise-linear"]),
+              default="bingham", show_default=True)
 @click.option("--save/--no-save", "keep", default=False)
 def main(flow_curve: Path, law: str, keep: bool) -> None:
+    from granular_raft.instrument.flowcurve import spec as S
     from granular_raft.instrument.rafts.calibrated.fit import GapModel, fit_law
     from granular_raft.instrument.rafts.calibrated.table import find_table, physics_key
     from granular_raft.instrument.rafts.dem.scene_io import load_dem_scene
 
-    with h5py.File(flow_curve, "r") as f:
-        scene, gap = str(f.attrs["scene"]), str(f.attrs["gap"])
-        sigma = float(f.attrs["sigma_n_m"])
-        r_move = float(f.attrs["moving_wall_radius_m"])
-        r_fix = float(f.attrs["fixed_wall_radius_m"])
-        g = f["flow_curve"]
-        rows = [{k: float(g[k][i]) for k in ("rate_gamma_m_t_c", "tau_n_m", "tau_n_m_se")}
-                for i in range(len(g["rate_gamma_m_t_c"]))]
-        speeds = [float(t.attrs["wall_speed_rad_s"]) for t in f["tasks"].values()]
-        rates = [float(t.attrs["rate_gamma_m_t_c"]) for t in f["tasks"].values()]
-    speed_of = dict(zip(rates, speeds, strict=True))
+    if flow_curve.suffix == ".json":
+        figures = json.loads(flow_curve.read_text())["figures"]
+        scene, gap = str(figures["scene"]), str(figures["gap"])
+    else:
+        with h5py.File(flow_curve, "r") as f:
+            scene, gap = str(f.attrs["scene"]), str(f.attrs["gap"])
     sectors = {g_: load_dem_scene(scene, g_)[0] for g_ in ("inner", "outer")}
+    cfg = sectors[gap]
+    sigma = cfg.sigma_n_m
+    r_move, r_fix = S.moving_wall_radius_m(cfg), S.fixed_wall_radius_m(cfg)
+    if flow_curve.suffix == ".json":
+        rows = [{"rate_gamma_m_t_c": float(p["rate_gamma_m_t_c"]),
+                 "tau_n_m": float(p["tau_over_sigma"]) * sigma,
+                 "tau_n_m_se": float(p["tau_over_sigma_se"]) * sigma}
+                for p in figures["points"]]
+    else:
+        with h5py.File(flow_curve, "r") as f:
+            g = f["flow_curve"]
+            rows = [{k: float(g[k][i]) for k in ("rate_gamma_m_t_c", "tau_n_m", "tau_n_m_se")}
+                    for i in range(len(g["rate_gamma_m_t_c"]))]
+    speed_of = {row["rate_gamma_m_t_c"]: S.wall_speed_rad_s(cfg, row["rate_gamma_m_t_c"])
+                for row in rows}
     key = physics_key(sectors)
     table = find_table(key)
     if table is None:
@@ -60,8 +75,7 @@ def main(flow_curve: Path, law: str, keep: bool) -> None:
     points = []
     for row in rows:
         rate = row["rate_gamma_m_t_c"]
-        law_tau = model.stress_n_m(speed_of[rate], fit.tau_0_n_m, fit.consistency_n_sn_m,
-                                   fit.flow_index)
+        law_tau = model.torque_of_law_n_m(speed_of[rate], fit.row()) / model.area_m2
         diff = law_tau - row["tau_n_m"]
         inside = low * (1 - 1e-9) <= rate <= high * (1 + 1e-9)
         point = {**row, "law_tau_n_m": law_tau, "difference_percent": 100 * diff / row["tau_n_m"],

@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 
 from granular_raft.instrument.rafts.bingham.exact import gap_torque_n_m
-from granular_raft.instrument.rafts.bingham.solve import march_tables, solve_gap, uniform_faces
+from granular_raft.instrument.rafts.bingham.solve import (
+    law_row,
+    march_tables,
+    solve_gap,
+    uniform_faces,
+)
 
 R, E = 0.030, 0.0045
 TAU0, ETA = 1e-4, 4e-4
@@ -21,7 +26,7 @@ def solve(omega: float, r_moving: float, r_fixed: float, n: int,
     g = np.zeros(n) if conductance is None else conductance
     wl = np.zeros(n) if omega_liquid is None else omega_liquid
     out, info = np.zeros(n), np.zeros(2)
-    torque = solve_gap(omega, inv_area, len_over_r, TAU0, ETA, g, wl, out, 0.0, info)
+    torque = solve_gap(omega, inv_area, len_over_r, law_row(TAU0, ETA), g, wl, out, 0.0, info)
     return torque, out, info
 
 

@@ -414,6 +414,36 @@ def test_each_gap_runs_its_own_fitted_law_on_the_rheometer(tmp_path: Path, cache
     assert "inner gap: " in raft.describe() and "outer gap: " in raft.describe()
 
 
+def test_a_piecewise_linear_law_runs_on_the_rheometer_as_its_fit_marches_it(
+        tmp_path: Path, cache: Path) -> None:
+    """law: piecewise-linear on the compiled path (liquid drag off): the raft's torque at a
+    table point's speed is the sum of the gaps' tables there (the knots hold the points), and
+    between points what the fitted knots march to."""
+    data = scene_data()
+    data["raft"]["law"] = "piecewise-linear"
+    sectors = sectors_of(tmp_path, data)
+    key = physics_key(sectors)
+    laws = {"inner": (1.3 * HB[0], 1.4 * HB[1], HB[2]), "outer": HB}
+    table = table_for(sectors, key, laws=laws, rates=HB_RATES)
+    write_table(table, cache / f"{key}.json")
+    raft = Emulator(write_scene(tmp_path / "calibrated.yaml", data)).raft
+    assert raft.fits["outer"].law == "piecewise-linear"
+    assert len(raft.config.law("inner").knot_rate_1_s) == len(HB_RATES)
+    assert raft.static_yield_torque_n_m() > 0
+    raft.tables.conductance[:] = 0.0
+    models = {gap: GapModel(moving_wall_radius_m(c), fixed_wall_radius_m(c))
+              for gap, c in sectors.items()}
+    point_speed = table.gaps["outer"].points[1].wall_speed_rad_s
+    assert table.gaps["inner"].points[1].wall_speed_rad_s == pytest.approx(point_speed)
+    for speed in (point_speed, 1.7 * point_speed):
+        got = raft.exchange(2e-3, speed, speed, np.zeros(raft.cell.n_bins), 1.0).torque_n_m
+        fitted = sum(models[g].torque_of_law_n_m(speed, raft.fits[g].row()) for g in models)
+        assert got == pytest.approx(fitted, rel=1e-4)  # 16 graded bins against 64 uniform
+    tables_sum = sum(models[g].area_m2 * table.gaps[g].points[1].tau_n_m for g in models)
+    got = raft.exchange(2e-3, point_speed, point_speed, np.zeros(raft.cell.n_bins), 1.0)
+    assert got.torque_n_m == pytest.approx(tables_sum, rel=1e-3)
+
+
 def test_an_unknown_law_is_refused_naming_the_allowed_ones(tmp_path: Path, cache: Path) -> None:
     data = scene_data()
     data["raft"]["law"] = "power-law"

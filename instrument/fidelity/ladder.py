@@ -63,6 +63,7 @@ def default_rungs(audit: Audit) -> list[Rung]:
     twin = audit.scene.replace("raft-dem-", "raft-dem-calibrated-", 1)
     return [Rung("dem-calibrated", twin, {}),
             Rung("dem-calibrated-hb-per-gap", twin, {"law": "herschel-bulkley"}),
+            Rung("dem-calibrated-knots-per-gap", twin, {"law": "piecewise-linear"}),
             Rung("dem-calibrated-one-law", twin, {"law_per_gap": False}),
             Rung("dem-calibrated-one-hb", twin, {"law": "herschel-bulkley",
                                                  "law_per_gap": False})]

@@ -14,6 +14,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from granular_raft.instrument.rafts.bingham.solve import law_row
 from granular_raft.instrument.validation import ConfigError, Field, check_relation, validate_section
 
 LAW_FIELDS = [
@@ -47,11 +50,20 @@ BINGHAM_FIELDS = [
 @dataclass(frozen=True)
 class YieldLaw:
     """tau = tau_0 + K gamma_dot^n above tau_0 (N/m), rigid below: Bingham's for n = 1 (K is
-    then eta_s in N s/m), Herschel-Bulkley's otherwise (K in N s^n / m)."""
+    then eta_s in N s/m), Herschel-Bulkley's otherwise (K in N s^n / m). With knots, the
+    piecewise-linear law through (knot_rate_1_s, knot_stress_n_m) instead (solve.py): tau_0
+    is then the first knot's stress and K the last segment's slope (N s/m)."""
 
     yield_stress_n_m: float
     consistency: float
     flow_index: float = 1.0
+    knot_stress_n_m: tuple[float, ...] = ()
+    knot_rate_1_s: tuple[float, ...] = ()
+
+    def row(self) -> np.ndarray:
+        """The law as the march reads it (solve.law_row)."""
+        return law_row(self.yield_stress_n_m, self.consistency, self.flow_index,
+                       self.knot_stress_n_m, self.knot_rate_1_s)
 
 
 @dataclass(frozen=True)

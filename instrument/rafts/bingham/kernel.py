@@ -21,10 +21,6 @@ from granular_raft.instrument.rafts.bingham.solve import REL_TOL, solve_gap
 
 C_BAND = 0      # Karnopp stick band (rad/s)
 N_CONSTS = 1
-L_TAU0 = 0      # yield stress (N/m)
-L_ETA = 1       # surface viscosity (N s/m), or Herschel-Bulkley consistency (N s^n/m)
-L_INDEX = 2     # flow index n (1: Bingham)
-N_LAW = 3
 GAP_ORDER = ("inner", "outer")
 """Row order of the per-gap arrays (index, laws, guess)."""
 
@@ -36,8 +32,8 @@ class BinghamTables(NamedTuple):
     :func:`.solve.march_tables`); index (2, n) int64: liquid bin of each march position, from
     the cylinder to the fixed wall; conductance (n_bins,): the liquid's G_j; march_g,
     march_wl, march_out (n,): work; info (2,): the solver's sensitivity and call count;
-    consts (N_CONSTS,): the stick band; laws (2, N_LAW): per gap tau_0, eta_s (or K) and flow
-    index; guess (2,): last wall torque per gap. Gaps in GAP_ORDER.
+    consts (N_CONSTS,): the stick band; laws (2, N_LAW): per gap its law (solve.law_row);
+    guess (2,): last wall torque per gap. Gaps in GAP_ORDER.
     """
 
     inv_area: np.ndarray
@@ -66,9 +62,8 @@ def _solve_both(omega: float, fstate: np.ndarray, raft: rk.RaftIO, t: BinghamTab
         for j in range(n):
             t.march_g[j] = t.conductance[t.index[gap, j]]
             t.march_wl[j] = raft.omega_liquid[t.index[gap, j]]
-        torque = solve_gap(omega, t.inv_area[gap], t.len_over_r[gap], t.laws[gap, L_TAU0],
-                           t.laws[gap, L_ETA], t.march_g, t.march_wl, t.march_out, t.guess[gap],
-                           t.info, REL_TOL, t.laws[gap, L_INDEX])
+        torque = solve_gap(omega, t.inv_area[gap], t.len_over_r[gap], t.laws[gap], t.march_g,
+                           t.march_wl, t.march_out, t.guess[gap], t.info, REL_TOL)
         t.guess[gap] = torque
         for j in range(n):
             raft.omega_raft[t.index[gap, j]] = t.march_out[j]

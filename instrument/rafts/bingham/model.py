@@ -23,17 +23,13 @@ from granular_raft.instrument.rafts.bingham.config import (
 from granular_raft.instrument.rafts.bingham.kernel import (
     C_BAND,
     GAP_ORDER,
-    L_ETA,
-    L_INDEX,
-    L_TAU0,
     N_CONSTS,
-    N_LAW,
     BinghamTables,
     advance_bingham,
     bingham_exchange,
     start_bingham,
 )
-from granular_raft.instrument.rafts.bingham.solve import march_tables
+from granular_raft.instrument.rafts.bingham.solve import N_LAW, march_tables
 
 
 class BinghamRaft:
@@ -68,10 +64,7 @@ class BinghamRaft:
         consts[C_BAND] = config.stick_speed_rad_s
         laws = np.zeros((len(GAP_ORDER), N_LAW))
         for row, name in enumerate(GAP_ORDER):
-            law = config.law(name)
-            laws[row, L_TAU0] = law.yield_stress_n_m
-            laws[row, L_ETA] = law.consistency
-            laws[row, L_INDEX] = law.flow_index
+            laws[row] = config.law(name).row()
         self.config = config
         self.cell = cell
         self.tables = BinghamTables(
@@ -123,7 +116,10 @@ class BinghamRaft:
     def sample(self) -> dict[str, Any]:
         """The raft as this model runs it (SCENE:RAFT?): scales, each gap's law, static yield."""
         laws = {name: {"yield_stress_n_m": law.yield_stress_n_m, "consistency": law.consistency,
-                       "flow_index": law.flow_index}
+                       "flow_index": law.flow_index,
+                       **({"knot_stress_n_m": list(law.knot_stress_n_m),
+                           "knot_rate_1_s": list(law.knot_rate_1_s)} if law.knot_rate_1_s
+                          else {})}
                 for name, law in ((n, self.config.law(n)) for n in GAP_ORDER)}
         return {"phi": self.config.phi, "sigma_n_m": self.config.sigma_n_m,
                 "capillary_time_s": self.config.capillary_time_s, "laws": laws,

@@ -66,11 +66,10 @@ class SteadyRaftCell:
         for k, (name, gap, (_, inv_area, len_over_r)) in enumerate(
                 zip(GAP_NAMES, self._gaps, self._tables, strict=True)):
             out = np.zeros(gap.index.shape[0])
-            law = self._raft.law(name)
-            torque = solve_gap(speed, inv_area, len_over_r, law.yield_stress_n_m,
-                               law.consistency, np.ascontiguousarray(conductance[gap.index]),
+            torque = solve_gap(speed, inv_area, len_over_r, self._raft.law(name).row(),
+                               np.ascontiguousarray(conductance[gap.index]),
                                np.ascontiguousarray(omega_top[gap.index]), out,
-                               self._guess[k], info, REL_TOL, law.flow_index)
+                               self._guess[k], info, REL_TOL)
             self._guess[k] = torque
             omega_raft[gap.index] = out
             total += torque

@@ -1,8 +1,12 @@
 """One yield-stress law fitted to both gaps' DEM flow curves of a calibration table.
 
-Two laws, both solved by the Bingham raft's march (:mod:`..bingham.solve`): Bingham's,
-tau = tau_0 + eta_s gamma_dot, and Herschel-Bulkley's, tau = tau_0 + K gamma_dot^n (flow index
-n, consistency K in N s^n / m; 2D stresses in N/m). For each table point the model's wall
+Three laws, all solved by the Bingham raft's march (:mod:`..bingham.solve`): Bingham's,
+tau = tau_0 + eta_s gamma_dot, Herschel-Bulkley's, tau = tau_0 + K gamma_dot^n (flow index
+n, consistency K in N s^n / m; 2D stresses in N/m), and the piecewise-linear law through one
+knot per table rate (knot rate gamma_k = (gamma_m t_c)_k / t_c, knot stress fitted): it holds
+the table's points whatever the curve's shape, is rate-independent below the lowest rate
+(rigid below its first knot's stress, an assumption backed where measured: docs/fidelity.md,
+"Rate") and continues the last segment above the highest. For each table point the model's wall
 torque is the exact march of the law across the point's own gap (its moving and fixed wall
 radii, no liquid under the raft: the DEM sectors were sheared alone) at the point's wall speed,
 by the same :func:`~..bingham.solve.solve_gap` the raft uses on the rheometer. The parameters
@@ -10,7 +14,9 @@ are fitted to all points of both gaps at once by weighted least squares on the t
 residual (T_model - T_table) / T_se with T = 2 pi R^2 tau (R: the gap's moving wall radius).
 The fit runs in capillary units (tau_0 / sigma, K / (sigma t_c^n)) with tau_0 >= 0, K > 0 and
 n in [FLOW_INDEX_BOUNDS] as bounds, starting from a weighted straight line (and the
-Herschel-Bulkley fit from the Bingham one): deterministic, no random start.
+Herschel-Bulkley fit from the Bingham one): deterministic, no random start. The knot
+stresses are fitted as the first one and the rises between neighbours (each at least
+KNOT_RISE_FLOOR sigma, so the law rises), started from the table's stresses.
 """
 
 from __future__ import annotations
@@ -21,10 +27,17 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from granular_raft.instrument.rafts.bingham.solve import march_tables, solve_gap, uniform_faces
+from granular_raft.instrument.rafts.bingham.solve import (
+    MAX_KNOTS,
+    law_row,
+    march_tables,
+    solve_gap,
+    uniform_faces,
+)
 from granular_raft.instrument.rafts.calibrated.table import GAPS, CalibrationTable, GapCurve
 
-LAWS = ("herschel-bulkley", "bingham")
+PIECEWISE = "piecewise-linear"
+LAWS = ("herschel-bulkley", "bingham", PIECEWISE)
 """The laws a table can be fitted with (the calibrated raft's ``law`` key)."""
 FIT_BINS = 64
 """Bins across a gap in the model's march (8 midpoint sub-steps each: quadrature error of the
@@ -35,6 +48,10 @@ ETA_FLOOR = 1e-12
 """Lower bound of K / (sigma t_c^n): K > 0 (the march divides by it)."""
 FLOW_INDEX_BOUNDS = (0.1, 2.0)
 """Range allowed to the fitted flow index n (shear-thinning to thickening)."""
+KNOT_RISE_FLOOR = 1e-9
+"""Smallest rise of the knot stress from one knot to the next, in sigma."""
+KNOT_JAC_STEP = 1e-2
+"""Relative step of the central differences behind the knot stresses' SEs."""
 
 
 class FitError(ValueError):
@@ -80,6 +97,10 @@ class FitResult:
     """Smallest and largest gamma_m t_c of the points (outside it the law is extrapolated)."""
     tau_0_at_bound: bool = False
     """True when the fit ended on tau_0 = 0 (its SE then only says how flat chi2 is there)."""
+    knot_rate_1_s: tuple[float, ...] = ()
+    """The piecewise-linear law's knot rates (1/s); empty for the closed forms."""
+    knot_stress_n_m: tuple[float, ...] = ()
+    knot_stress_se_n_m: tuple[float, ...] = ()
 
     @property
     def eta_s_n_s_m(self) -> float:
@@ -108,7 +129,20 @@ class FitResult:
 
     def stress_n_m(self, shear_rate_1_s: float) -> float:
         """The law's stress (N/m) at a shear rate (1/s) above yield."""
-        return self.tau_0_n_m + self.consistency_n_sn_m * abs(shear_rate_1_s) ** self.flow_index
+        rate = abs(shear_rate_1_s)
+        if self.knot_rate_1_s:
+            knots, stress = np.array(self.knot_rate_1_s), np.array(self.knot_stress_n_m)
+            if rate <= knots[0]:
+                return float(stress[0])
+            k = min(int(np.searchsorted(knots, rate)) - 1, knots.size - 2)
+            slope = (stress[k + 1] - stress[k]) / (knots[k + 1] - knots[k])
+            return float(stress[k] + slope * (rate - knots[k]))
+        return self.tau_0_n_m + self.consistency_n_sn_m * rate ** self.flow_index
+
+    def row(self) -> np.ndarray:
+        """The law as the march reads it (bingham.solve.law_row)."""
+        return law_row(self.tau_0_n_m, self.consistency_n_sn_m, self.flow_index,
+                       self.knot_stress_n_m, self.knot_rate_1_s)
 
     def describe(self) -> str:
         """One paragraph: the law, its SEs, the rates covered and the worst point."""
@@ -117,7 +151,12 @@ class FitResult:
         chi = (f"chi2 = {self.chi2:.3g} for {self.dof} dof" if self.dof > 0
                else f"chi2 = {self.chi2:.3g} (no dof: SEs from the table's alone)")
         bound = " (at its bound 0)" if self.tau_0_at_bound else ""
-        if self.law == "bingham":
+        if self.law == PIECEWISE:
+            t_c_knots = ", ".join(f"{t:.4g}" for t in self.knot_stress_n_m)
+            law = (f"piecewise-linear law through {len(self.knot_rate_1_s)} knots, tau = "
+                   f"{t_c_knots} N/m at gamma_dot = "
+                   + ", ".join(f"{g:.4g}" for g in self.knot_rate_1_s) + " 1/s")
+        elif self.law == "bingham":
             law = (f"Bingham law tau_0 = {self.tau_0_n_m:.4g} +- {self.tau_0_se_n_m:.2g} N/m"
                    f"{bound}, eta_s = {self.consistency_n_sn_m:.4g} +- "
                    f"{self.consistency_se_n_sn_m:.2g} N s/m")
@@ -150,10 +189,15 @@ class GapModel:
                    guess_n_m: float = 0.0, flow_index: float = 1.0) -> float:
         """Torque (N m) the law resists a wall turning at wall_speed_rad_s with
         (``consistency``: eta_s in N s/m for n = 1, K in N s^n / m otherwise)."""
-        return float(solve_gap(float(wall_speed_rad_s), self.inv_area, self.len_over_r,
-                               float(tau_0_n_m), float(consistency), self.zeros, self.zeros,
-                               self.out, float(guess_n_m), self.info, SOLVE_REL_TOL,
-                               float(flow_index)))
+        return self.torque_of_law_n_m(wall_speed_rad_s,
+                                      law_row(tau_0_n_m, consistency, flow_index), guess_n_m)
+
+    def torque_of_law_n_m(self, wall_speed_rad_s: float, law: np.ndarray,
+                          guess_n_m: float = 0.0) -> float:
+        """Torque (N m) of a law row (bingham.solve.law_row) at wall_speed_rad_s."""
+        return float(solve_gap(float(wall_speed_rad_s), self.inv_area, self.len_over_r, law,
+                               self.zeros, self.zeros, self.out, float(guess_n_m), self.info,
+                               SOLVE_REL_TOL))
 
     def stress_n_m(self, wall_speed_rad_s: float, tau_0_n_m: float, consistency: float,
                    flow_index: float = 1.0) -> float:
@@ -173,6 +217,12 @@ def _points(table: CalibrationTable, law: str,
         if not curve.points[i].tau_n_m_se > 0:
             raise FitError(f"gaps.{gap}.points[{i}].tau_n_m_se = {curve.points[i].tau_n_m_se!r}:"
                            " the weighted fit needs a standard error > 0")
+    if law == PIECEWISE:
+        knots = _knot_rates(rows)
+        if not 2 <= len(knots) <= MAX_KNOTS:
+            raise FitError(f"the piecewise-linear law needs points at 2 to {MAX_KNOTS} rates; "
+                           f"the table has {len(knots)} ({knots}): calibrate more rates, or "
+                           "set the scene's raft.law to 'bingham'")
     if law == "herschel-bulkley":
         rates = {curve.points[i].rate_gamma_m_t_c for _, i, curve in rows}
         if len(rates) < 3:
@@ -186,6 +236,15 @@ def _n_params(law: str) -> int:
     if law not in LAWS:
         raise FitError(f"unknown law {law!r}; allowed: {', '.join(LAWS)}")
     return 3 if law == "herschel-bulkley" else 2
+
+
+def _knot_rates(rows: list[tuple[str, int, GapCurve]]) -> list[float]:
+    """The distinct gamma_m t_c of the points (one knot each), increasing."""
+    rates: list[float] = []
+    for r in sorted(curve.points[i].rate_gamma_m_t_c for _, i, curve in rows):
+        if not rates or not math.isclose(r, rates[-1], rel_tol=1e-9):
+            rates.append(r)
+    return rates
 
 
 def _start(table: CalibrationTable, rows: list[tuple[str, int, GapCurve]]) -> np.ndarray:
@@ -246,16 +305,123 @@ class _Problem:
                              gtol=1e-13, max_nfev=500)
 
 
+class _KnotProblem:
+    """The piecewise-linear law's residuals for x = [tau_1, tau_2 - tau_1, ...] / sigma (the
+    first knot's stress and the rises, all >= 0 by the bounds: the law cannot fall)."""
+
+    def __init__(self, base: _Problem, rates_gamma_m_t_c: list[float]) -> None:
+        self.base = base
+        self.rate_1_s = np.array(rates_gamma_m_t_c) / base.t_c
+
+    def stresses_n_m(self, x: np.ndarray) -> np.ndarray:
+        return np.cumsum(x) * self.base.sigma
+
+    def law(self, x: np.ndarray) -> np.ndarray:
+        s = self.stresses_n_m(x)
+        slope = (s[-1] - s[-2]) / (self.rate_1_s[-1] - self.rate_1_s[-2])
+        return law_row(float(s[0]), float(slope), 1.0, tuple(s), tuple(self.rate_1_s))
+
+    def torques(self, x: np.ndarray) -> np.ndarray:
+        row, b = self.law(x), self.base
+        return np.array([b.models[gap].torque_of_law_n_m(w, row, guess)
+                         for (gap, _, _), w, guess in zip(b.rows, b.speed, b.t_table,
+                                                          strict=True)])
+
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        return (self.torques(x) - self.base.t_table) / self.base.t_se
+
+    def start(self, rates_gamma_m_t_c: list[float]) -> np.ndarray:
+        """The table's mean stress at each knot's rate, made to rise, as increments."""
+        stress = []
+        for rate in rates_gamma_m_t_c:
+            at = [abs(c.points[i].tau_n_m) for _, i, c in self.base.rows
+                  if math.isclose(c.points[i].rate_gamma_m_t_c, rate, rel_tol=1e-9)]
+            stress.append(float(np.mean(at)) / self.base.sigma)
+        rises = np.diff(stress, prepend=0.0)
+        return np.maximum(rises, 10.0 * KNOT_RISE_FLOOR)
+
+
+def _central_jacobian(residual, x: np.ndarray, lower: np.ndarray) -> np.ndarray:
+    """d residual / dx by central differences, the lower side kept within the bounds."""
+    steps = KNOT_JAC_STEP * np.maximum(np.abs(x), 1e-6)
+    columns = []
+    for k, h in enumerate(steps):
+        up, down = x.copy(), x.copy()
+        up[k] += h
+        down[k] = max(x[k] - h, lower[k])
+        columns.append((residual(up) - residual(down)) / (up[k] - down[k]))
+    return np.stack(columns, axis=1)
+
+
+def _fit_piecewise(table: CalibrationTable, rows: list[tuple[str, int, GapCurve]],
+                   n_bins: int) -> FitResult:
+    rates = _knot_rates(rows)
+    problem = _KnotProblem(_Problem(table, rows, n_bins), rates)
+    n = len(rates)
+    lower = np.array([0.0] + [KNOT_RISE_FLOOR] * (n - 1))
+    fit = least_squares(problem.residual, problem.start(rates), bounds=(lower, [np.inf] * n),
+                        method="trf", x_scale="jac", diff_step=1e-6, ftol=1e-13, xtol=1e-13,
+                        gtol=1e-13, max_nfev=200 * n)
+    # the march is only piecewise smooth in the knots (the rate jumps at the first knot's
+    # stress; a knot's stress crossing a sub-step kinks the quadrature), so the optimiser's
+    # last forward-difference Jacobian can sit on a kink: the SEs take a central difference
+    # over KNOT_JAC_STEP of each parameter instead
+    jac = _central_jacobian(problem.residual, fit.x, lower)
+    if np.linalg.matrix_rank(jac) < n:
+        raise FitError(f"the table's points cannot separate the piecewise-linear law's {n} "
+                       "knot stresses")
+    res = problem.residual(fit.x)
+    chi2 = float(res @ res)
+    dof = len(rows) - n
+    cov_x = np.linalg.inv(jac.T @ jac) * (chi2 / dof if dof > 0 else 1.0)
+    cumulative = np.tril(np.ones((n, n))) * problem.base.sigma
+    cov = cumulative @ cov_x @ cumulative.T
+    stress = problem.stresses_n_m(fit.x)
+    d_slope = np.zeros(n)
+    d_slope[-1], d_slope[-2] = 1.0, -1.0
+    d_slope /= problem.rate_1_s[-1] - problem.rate_1_s[-2]
+    row = problem.law(fit.x)
+    torques = problem.torques(fit.x)
+    base = problem.base
+    residuals = _residuals(rows, base, torques, res)
+    return FitResult(law=PIECEWISE, tau_0_n_m=float(stress[0]), consistency_n_sn_m=float(row[1]),
+                     flow_index=1.0, tau_0_se_n_m=float(math.sqrt(cov[0, 0])),
+                     consistency_se_n_sn_m=float(math.sqrt(max(d_slope @ cov @ d_slope, 0.0))),
+                     flow_index_se=0.0, residuals=residuals, chi2=chi2, dof=dof,
+                     rate_range_gamma_m_t_c=(rates[0], rates[-1]),
+                     tau_0_at_bound=bool(fit.active_mask[0] != 0),
+                     knot_rate_1_s=tuple(float(g) for g in problem.rate_1_s),
+                     knot_stress_n_m=tuple(float(t) for t in stress),
+                     knot_stress_se_n_m=tuple(float(math.sqrt(max(v, 0.0)))
+                                              for v in np.diag(cov)))
+
+
+def _residuals(rows: list[tuple[str, int, GapCurve]], problem: _Problem, torques: np.ndarray,
+               res: np.ndarray) -> tuple[PointResidual, ...]:
+    return tuple(
+        PointResidual(gap=gap, index=i, rate_gamma_m_t_c=curve.points[i].rate_gamma_m_t_c,
+                      wall_speed_rad_s=float(w),
+                      tau_table_n_m=curve.points[i].tau_n_m,
+                      tau_model_n_m=float(t / problem.models[gap].area_m2),
+                      residual_se=float(r),
+                      residual_percent=(100.0 * float(t - tt) / float(tt) if tt != 0.0
+                                        else math.nan))
+        for (gap, i, curve), w, t, tt, r in zip(rows, problem.speed, torques, problem.t_table,
+                                                res, strict=True))
+
+
 def fit_law(table: CalibrationTable, law: str = "herschel-bulkley", n_bins: int = FIT_BINS,
             gaps: tuple[str, ...] = GAPS) -> FitResult:
     """Fit ``law`` (one of LAWS) to both gaps' points of ``table`` (see module doc).
 
     Raises FitError for too few points (2 for Bingham; 3, at 3 or more rates, for
-    Herschel-Bulkley), a point without a positive SE, or points that cannot separate the
-    parameters.
+    Herschel-Bulkley; points at 2 to MAX_KNOTS rates for the piecewise-linear law), a point
+    without a positive SE, or points that cannot separate the parameters.
     """
     n_params = _n_params(law)
     rows = _points(table, law, gaps)
+    if law == PIECEWISE:
+        return _fit_piecewise(table, rows, n_bins)
     problem = _Problem(table, rows, n_bins)
     fit = problem.solve(_start(table, rows), [0.0, ETA_FLOOR], [np.inf, np.inf])
     if law == "herschel-bulkley":
@@ -275,17 +441,7 @@ def fit_law(table: CalibrationTable, law: str = "herschel-bulkley", n_bins: int 
     # K = x1 sigma t_c^n: its SE carries n's through t_c^n (first order, with the covariance)
     dk_dx = np.array([0.0, k / fit.x[1], k * math.log(problem.t_c)])[:n_params]
     k_se = float(math.sqrt(max(dk_dx[1:] @ cov[1:, 1:] @ dk_dx[1:], 0.0)))
-    torques = problem.torques(fit.x)
-    residuals = tuple(
-        PointResidual(gap=gap, index=i, rate_gamma_m_t_c=curve.points[i].rate_gamma_m_t_c,
-                      wall_speed_rad_s=float(w),
-                      tau_table_n_m=curve.points[i].tau_n_m,
-                      tau_model_n_m=float(t / problem.models[gap].area_m2),
-                      residual_se=float(r),
-                      residual_percent=(100.0 * float(t - tt) / float(tt) if tt != 0.0
-                                        else math.nan))
-        for (gap, i, curve), w, t, tt, r in zip(rows, problem.speed, torques, problem.t_table,
-                                                res, strict=True))
+    residuals = _residuals(rows, problem, problem.torques(fit.x), res)
     rates = [p.rate_gamma_m_t_c for p in residuals]
     return FitResult(law=law, tau_0_n_m=tau0, consistency_n_sn_m=k, flow_index=n,
                      tau_0_se_n_m=float(se_x[0] * problem.sigma), consistency_se_n_sn_m=k_se,

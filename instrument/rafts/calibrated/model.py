@@ -46,7 +46,8 @@ OWN_FIELDS = (
     Field("stick_speed_rad_s", "float", 1e-6, minimum=1e-12, maximum=1e-2,
           note="rad/s; Karnopp stick band of the Bingham raft (as raft model bingham)"),
     Field("law", "str", "bingham", choices=LAWS,
-          note="form of the fitted law: tau_0 + eta_s gamma_dot, or tau_0 + K gamma_dot^n"),
+          note="form of the fitted law: tau_0 + eta_s gamma_dot, tau_0 + K gamma_dot^n, or "
+               "piecewise-linear through one knot per table rate (rigid below the first)"),
     Field("law_per_gap", "bool", True,
           note="fit each gap's flow curve with its own law (the DEM's two gaps are not one "
                "local law: docs/calibrated-raft.md), or one law to both"),
@@ -237,8 +238,8 @@ def calibrated_config(section: Mapping[str, Any], scene: Mapping[str, Any],
     except (TableError, FitError) as err:
         raise _problem(source, path, str(err), scene_name) from None
     outer = sectors["outer"]
-    laws = {gap: YieldLaw(f.tau_0_n_m, f.consistency_n_sn_m, f.flow_index)
-            for gap, f in fits.items()}
+    laws = {gap: YieldLaw(f.tau_0_n_m, f.consistency_n_sn_m, f.flow_index, f.knot_stress_n_m,
+                          f.knot_rate_1_s) for gap, f in fits.items()}
     bingham = BinghamRaftConfig(
         phi=outer.surface_fraction, sigma_n_m=outer.sigma_n_m,
         capillary_time_s=capillary_time_s(outer), yield_stress_n_m=laws["outer"].yield_stress_n_m,
