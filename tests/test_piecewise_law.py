@@ -155,3 +155,27 @@ def test_noisy_points_that_fall_with_rate_give_a_rising_law() -> None:
     assert np.all(np.diff(fit.knot_stress_n_m) > 0)
     assert fit.knot_stress_n_m[3] == pytest.approx(stress[3], rel=0.02)
     assert abs(fit.residuals[3].residual_percent) < 0.5
+
+
+def test_the_fits_march_with_the_disks_drag_recovers_a_law_marched_with_it() -> None:
+    """drag: dem fits the law with the disks' drag towards the tables' Couette flow in the
+    march; a table made that way gives its law back, and the drag's share is not the law's
+    (the same points fitted without drag give another law)."""
+    drag = 57.0  # N s/m^3, the built-in scenes' disks at phi = 0.75
+    tau_0, eta = 0.04 * SIGMA_N_M, 2.0 * SIGMA_N_M * T_C_S
+    gaps = {}
+    for gap, (r_moving, r_fixed) in RADII.items():
+        model = GapModel(r_moving, r_fixed, drag_n_s_m3=drag)
+        assert np.all(model.conductance > 0) and model.couette_per_wall_speed[0] < 1.0
+        points = []
+        for rate in RATES:
+            omega = wall_speed(gap, rate)
+            tau = model.torque_n_m(omega, tau_0, eta) / model.area_m2
+            points.append(CalibrationPoint(rate, omega, tau, 0.02 * tau, 0.1, 0.01, 2, 8, 1.0))
+        gaps[gap] = GapCurve(r_moving, r_fixed, tuple(points))
+    table = CalibrationTable("k", "synthetic", SIGMA_N_M, T_C_S, {"seeds": 2}, gaps)
+    fit = fit_law(table, "bingham", drag_n_s_m3=drag)
+    assert (fit.tau_0_n_m, fit.eta_s_n_s_m) == pytest.approx((tau_0, eta), rel=1e-5)
+    assert fit.chi2 < 1e-8 and "with the disks' drag 57 N s/m^3" in fit.describe()
+    without = fit_law(table, "bingham")
+    assert without.reduced_chi2 > 20  # without the drag one local law misses the two gaps

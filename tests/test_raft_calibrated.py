@@ -449,3 +449,35 @@ def test_an_unknown_law_is_refused_naming_the_allowed_ones(tmp_path: Path, cache
     data["raft"]["law"] = "power-law"
     with pytest.raises(ConfigError, match=r"raft\.law = 'power-law'.*bingham"):
         load_scene(write_scene(tmp_path / "calibrated.yaml", data))
+
+
+def test_with_the_disks_drag_the_raft_feels_it_and_the_liquid_keeps_its_own(
+        tmp_path: Path, cache: Path) -> None:
+    """drag: dem: the march's conductance per bin is the disks' drag c 2 pi r^3 dr (about 23
+    times G_j with the defaults), a new array: the cell's G_j, the liquid's, is unchanged;
+    the fitted law is the one whose march with that drag towards the Couette flow holds the
+    table."""
+    data = scene_data()
+    data["raft"]["drag"] = "dem"
+    sectors = sectors_of(tmp_path, data)
+    key = physics_key(sectors)
+    write_table(table_for(sectors, key, rates=HB_RATES), cache / f"{key}.json")
+    emu = Emulator(write_scene(tmp_path / "calibrated.yaml", data))
+    raft = emu.raft
+    cfg = sectors["outer"]
+    mean_area = 0.25 * math.pi * cfg.particle_diameter_m**2 * (1 + cfg.size_spread**2)
+    drag = cfg.drag_factor * 3 * math.pi * cfg.viscosity_pa_s * cfg.particle_diameter_m \
+        * cfg.surface_fraction / mean_area
+    assert raft.config.drag_n_s_m3 == pytest.approx(drag, rel=1e-12)
+    ratio = raft.tables.conductance / raft.cell.conductance_n_m_s
+    assert raft.tables.conductance is not raft.cell.conductance_n_m_s
+    assert np.all((20 < ratio) & (ratio < 26))
+    faces, index = raft.cell.gaps["outer"]
+    k = 3
+    r = raft.cell.bin_centres_m[index[k]]
+    assert raft.tables.conductance[index[k]] == pytest.approx(
+        drag * 2 * math.pi * r**3 * abs(faces[k + 1] - faces[k]), rel=1e-12)
+    plain = Emulator(write_scene(tmp_path / "plain.yaml", scene_data()))
+    np.testing.assert_array_equal(plain.raft.cell.conductance_n_m_s, raft.cell.conductance_n_m_s)
+    assert raft.fits["outer"].drag_n_s_m3 == raft.config.drag_n_s_m3
+    assert raft.fits["outer"].tau_0_n_m != plain.raft.fits["outer"].tau_0_n_m

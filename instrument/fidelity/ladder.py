@@ -64,6 +64,7 @@ def default_rungs(audit: Audit) -> list[Rung]:
     return [Rung("dem-calibrated", twin, {}),
             Rung("dem-calibrated-hb-per-gap", twin, {"law": "herschel-bulkley"}),
             Rung("dem-calibrated-knots-per-gap", twin, {"law": "piecewise-linear"}),
+            Rung("dem-calibrated-disk-drag", twin, {"drag": "dem"}),
             Rung("dem-calibrated-one-law", twin, {"law_per_gap": False}),
             Rung("dem-calibrated-one-hb", twin, {"law": "herschel-bulkley",
                                                  "law_per_gap": False})]

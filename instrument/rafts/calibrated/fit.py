@@ -54,6 +54,13 @@ KNOT_JAC_STEP = 1e-2
 """Relative step of the central differences behind the knot stresses' SEs."""
 
 
+def drag_conductance_n_m_s(drag_n_s_m3: float, r_m: np.ndarray,
+                           width_m: np.ndarray) -> np.ndarray:
+    """G_j = c 2 pi r^3 dr (N m s): the torque on a ring of the raft per rad/s of its speed
+    relative to the liquid, for a drag c (N s/m^3) per area and per m/s."""
+    return drag_n_s_m3 * 2.0 * math.pi * np.asarray(r_m) ** 3 * np.asarray(width_m)
+
+
 class FitError(ValueError):
     """A table whose points cannot determine the law; the message says what is missing."""
 
@@ -101,6 +108,9 @@ class FitResult:
     """The piecewise-linear law's knot rates (1/s); empty for the closed forms."""
     knot_stress_n_m: tuple[float, ...] = ()
     knot_stress_se_n_m: tuple[float, ...] = ()
+    drag_n_s_m3: float = 0.0
+    """The disks' drag per area the fit's march applied towards the tables' Couette surface
+    flow (0: the law carries the drag's share of the stress)."""
 
     @property
     def eta_s_n_s_m(self) -> float:
@@ -165,21 +175,31 @@ class FitResult:
                    f"{self.tau_0_se_n_m:.2g} N/m{bound}, K = {self.consistency_n_sn_m:.4g} +- "
                    f"{self.consistency_se_n_sn_m:.2g} N s^n/m, n = {self.flow_index:.4g} +- "
                    f"{self.flow_index_se:.2g}")
-        return (f"{law}, fitted to {len(self.residuals)} points at gamma_m t_c {low:.3g} to "
+        drag = (f" with the disks' drag {self.drag_n_s_m3:.4g} N s/m^3 towards the Couette flow"
+                if self.drag_n_s_m3 > 0 else "")
+        return (f"{law}{drag}, fitted to {len(self.residuals)} points at gamma_m t_c {low:.3g} to "
                 f"{high:.3g}; {chi}; worst point: {w.gap} gap at gamma_m t_c "
                 f"{w.rate_gamma_m_t_c:.3g}, {w.residual_se:+.2f} SE ({w.residual_percent:+.2f} %)")
 
 
 class GapModel:
-    """The law's wall torque in one gap without liquid: solve_gap on uniform bins."""
+    """The law's wall torque in one gap as the DEM sector was sheared: solve_gap on uniform
+    bins, without liquid or, with ``drag_n_s_m3`` > 0, with the disks' drag per area
+    (N s/m^3) towards the tables' linear (Couette) surface flow of the liquid, from R Omega at
+    the moving wall to 0 at the fixed one."""
 
-    def __init__(self, r_moving_m: float, r_fixed_m: float, n_bins: int = FIT_BINS) -> None:
+    def __init__(self, r_moving_m: float, r_fixed_m: float, n_bins: int = FIT_BINS,
+                 drag_n_s_m3: float = 0.0) -> None:
         if not (r_moving_m > 0 and r_fixed_m > 0 and r_moving_m != r_fixed_m):
             raise FitError(f"a gap needs two different positive wall radii; got moving "
                            f"{r_moving_m!r} m, fixed {r_fixed_m!r} m")
-        _, self.inv_area, self.len_over_r = march_tables(
-            uniform_faces(r_moving_m, r_fixed_m, n_bins))
+        faces = uniform_faces(r_moving_m, r_fixed_m, n_bins)
+        centres, self.inv_area, self.len_over_r = march_tables(faces)
         self.zeros = np.zeros(n_bins)
+        self.conductance = drag_conductance_n_m_s(drag_n_s_m3, centres, np.abs(np.diff(faces)))
+        s = np.abs(centres - r_moving_m) / abs(r_fixed_m - r_moving_m)
+        self.couette_per_wall_speed = r_moving_m * (1.0 - s) / centres
+        """omega of the tables' surface flow at the bin centres, per rad/s of the wall."""
         self.out = np.zeros(n_bins)
         self.info = np.zeros(2)
         self.area_m2 = 2.0 * math.pi * r_moving_m**2
@@ -195,9 +215,10 @@ class GapModel:
     def torque_of_law_n_m(self, wall_speed_rad_s: float, law: np.ndarray,
                           guess_n_m: float = 0.0) -> float:
         """Torque (N m) of a law row (bingham.solve.law_row) at wall_speed_rad_s."""
-        return float(solve_gap(float(wall_speed_rad_s), self.inv_area, self.len_over_r, law,
-                               self.zeros, self.zeros, self.out, float(guess_n_m), self.info,
-                               SOLVE_REL_TOL))
+        speed = float(wall_speed_rad_s)
+        return float(solve_gap(speed, self.inv_area, self.len_over_r, law, self.conductance,
+                               self.couette_per_wall_speed * speed, self.out, float(guess_n_m),
+                               self.info, SOLVE_REL_TOL))
 
     def stress_n_m(self, wall_speed_rad_s: float, tau_0_n_m: float, consistency: float,
                    flow_index: float = 1.0) -> float:
@@ -272,10 +293,10 @@ class _Problem:
     """Weighted torque residuals of one table for a law's parameters in capillary units."""
 
     def __init__(self, table: CalibrationTable, rows: list[tuple[str, int, GapCurve]],
-                 n_bins: int) -> None:
+                 n_bins: int, drag_n_s_m3: float = 0.0) -> None:
         self.rows = rows
         self.models = {gap: GapModel(table.gaps[gap].moving_wall_radius_m,
-                                     table.gaps[gap].fixed_wall_radius_m, n_bins)
+                                     table.gaps[gap].fixed_wall_radius_m, n_bins, drag_n_s_m3)
                        for gap in GAPS}
         self.sigma, self.t_c = table.sigma_n_m, table.capillary_time_s
         self.speed = np.array([curve.points[i].wall_speed_rad_s for _, i, curve in rows])
@@ -354,9 +375,9 @@ def _central_jacobian(residual, x: np.ndarray, lower: np.ndarray) -> np.ndarray:
 
 
 def _fit_piecewise(table: CalibrationTable, rows: list[tuple[str, int, GapCurve]],
-                   n_bins: int) -> FitResult:
+                   n_bins: int, drag_n_s_m3: float) -> FitResult:
     rates = _knot_rates(rows)
-    problem = _KnotProblem(_Problem(table, rows, n_bins), rates)
+    problem = _KnotProblem(_Problem(table, rows, n_bins, drag_n_s_m3), rates)
     n = len(rates)
     lower = np.array([0.0] + [KNOT_RISE_FLOOR] * (n - 1))
     fit = least_squares(problem.residual, problem.start(rates), bounds=(lower, [np.inf] * n),
@@ -393,7 +414,8 @@ def _fit_piecewise(table: CalibrationTable, rows: list[tuple[str, int, GapCurve]
                      knot_rate_1_s=tuple(float(g) for g in problem.rate_1_s),
                      knot_stress_n_m=tuple(float(t) for t in stress),
                      knot_stress_se_n_m=tuple(float(math.sqrt(max(v, 0.0)))
-                                              for v in np.diag(cov)))
+                                              for v in np.diag(cov)),
+                     drag_n_s_m3=drag_n_s_m3)
 
 
 def _residuals(rows: list[tuple[str, int, GapCurve]], problem: _Problem, torques: np.ndarray,
@@ -411,7 +433,7 @@ def _residuals(rows: list[tuple[str, int, GapCurve]], problem: _Problem, torques
 
 
 def fit_law(table: CalibrationTable, law: str = "herschel-bulkley", n_bins: int = FIT_BINS,
-            gaps: tuple[str, ...] = GAPS) -> FitResult:
+            gaps: tuple[str, ...] = GAPS, drag_n_s_m3: float = 0.0) -> FitResult:
     """Fit ``law`` (one of LAWS) to both gaps' points of ``table`` (see module doc).
 
     Raises FitError for too few points (2 for Bingham; 3, at 3 or more rates, for
@@ -421,8 +443,8 @@ def fit_law(table: CalibrationTable, law: str = "herschel-bulkley", n_bins: int 
     n_params = _n_params(law)
     rows = _points(table, law, gaps)
     if law == PIECEWISE:
-        return _fit_piecewise(table, rows, n_bins)
-    problem = _Problem(table, rows, n_bins)
+        return _fit_piecewise(table, rows, n_bins, drag_n_s_m3)
+    problem = _Problem(table, rows, n_bins, drag_n_s_m3)
     fit = problem.solve(_start(table, rows), [0.0, ETA_FLOOR], [np.inf, np.inf])
     if law == "herschel-bulkley":
         low_n, high_n = FLOW_INDEX_BOUNDS
@@ -448,7 +470,7 @@ def fit_law(table: CalibrationTable, law: str = "herschel-bulkley", n_bins: int 
                      flow_index_se=float(se_x[2]) if n_params > 2 else 0.0,
                      residuals=residuals, chi2=chi2, dof=dof,
                      rate_range_gamma_m_t_c=(min(rates), max(rates)),
-                     tau_0_at_bound=bool(fit.active_mask[0] != 0))
+                     tau_0_at_bound=bool(fit.active_mask[0] != 0), drag_n_s_m3=drag_n_s_m3)
 
 
 def fit_bingham(table: CalibrationTable, n_bins: int = FIT_BINS) -> FitResult:

@@ -20,16 +20,25 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+import numpy as np
+
 from granular_raft.instrument.flowcurve.spec import (
     capillary_time_s,
     fixed_wall_radius_m,
     moving_wall_radius_m,
 )
-from granular_raft.instrument.rafts.base import RaftCell, RaftSnapshot
+from granular_raft.instrument.rafts.base import CompiledRaft, RaftCell, RaftSnapshot
 from granular_raft.instrument.rafts.bingham.config import BinghamRaftConfig, YieldLaw
+from granular_raft.instrument.rafts.bingham.kernel import advance_bingham, start_bingham
 from granular_raft.instrument.rafts.bingham.model import BinghamRaft
 from granular_raft.instrument.rafts.calibrated.filming import FilmedSector
-from granular_raft.instrument.rafts.calibrated.fit import LAWS, FitError, FitResult, fit_law
+from granular_raft.instrument.rafts.calibrated.fit import (
+    LAWS,
+    FitError,
+    FitResult,
+    drag_conductance_n_m_s,
+    fit_law,
+)
 from granular_raft.instrument.rafts.calibrated.table import (
     GAPS,
     CalibrationTable,
@@ -42,12 +51,19 @@ from granular_raft.instrument.rafts.dem.config import DemConfig, dem_sector_conf
 from granular_raft.instrument.validation import ConfigError, Field, validate_section
 
 KEY = "dem-calibrated"
+DRAGS = ("liquid", "dem")
 OWN_FIELDS = (
     Field("stick_speed_rad_s", "float", 1e-6, minimum=1e-12, maximum=1e-2,
           note="rad/s; Karnopp stick band of the Bingham raft (as raft model bingham)"),
     Field("law", "str", "bingham", choices=LAWS,
           note="form of the fitted law: tau_0 + eta_s gamma_dot, tau_0 + K gamma_dot^n, or "
                "piecewise-linear through one knot per table rate (rigid below the first)"),
+    Field("drag", "str", "liquid", choices=DRAGS,
+          note="the raft's exchange with the liquid: 'liquid', the liquid's own surface "
+               "traction G_j (the fit's march without liquid, the drag's share of the "
+               "tables' stress carried by the law); 'dem', the disks' Stokes drag per area "
+               "(the fit marches it towards the tables' Couette surface flow, the raft "
+               "towards the liquid's top cell, as the face-value DEM's disks)"),
     Field("law_per_gap", "bool", True,
           note="fit each gap's flow curve with its own law (the DEM's two gaps are not one "
                "local law: docs/calibrated-raft.md), or one law to both"),
@@ -91,6 +107,9 @@ class CalibratedRaftConfig:
     source: str
     film: Mapping[str, Any]
     """The camera's keys: film_grains, film_lead_in_strain, film_max_gap_s."""
+    drag_n_s_m3: float = 0.0
+    """With drag: dem, the disks' drag per area (N s/m^3) the raft feels towards the
+    liquid's top cell instead of the liquid's surface traction; 0 with drag: liquid."""
 
     @property
     def fit(self) -> FitResult:
@@ -209,6 +228,15 @@ def _check_matches(table: CalibrationTable, sectors: Mapping[str, DemConfig], pa
             raise TableError(f"{path}: {name} = {theirs!r}, but the scene has {ours!r}")
 
 
+def disk_drag_per_area_n_s_m3(cfg: DemConfig) -> float:
+    """The DEM's translational drag per raft area and per m/s (N s/m^3): drag_factor 3 pi eta
+    d per disk (its mean diameter), times the disks per area phi / a_mean, a_mean =
+    (pi d^2 / 4)(1 + spread^2) as the packing draws them."""
+    mean_area = 0.25 * math.pi * cfg.particle_diameter_m**2 * (1.0 + cfg.size_spread**2)
+    per_disk = cfg.drag_factor * 3.0 * math.pi * cfg.viscosity_pa_s * cfg.particle_diameter_m
+    return per_disk * cfg.surface_fraction / mean_area
+
+
 def calibrated_config(section: Mapping[str, Any], scene: Mapping[str, Any],
                       source: str) -> CalibratedRaftConfig:
     """Validate the section, find its table, fit the law (errors: see the module doc)."""
@@ -230,10 +258,12 @@ def calibrated_config(section: Mapping[str, Any], scene: Mapping[str, Any],
     path = str(next(p for p in places if p.exists()))
     try:
         _check_matches(table, sectors, path)
+        drag = disk_drag_per_area_n_s_m3(sectors["outer"]) if own["drag"] == "dem" else 0.0
         if own["law_per_gap"]:
-            fits = {gap: fit_law(table, own["law"], gaps=(gap,)) for gap in GAPS}
+            fits = {gap: fit_law(table, own["law"], gaps=(gap,), drag_n_s_m3=drag)
+                    for gap in GAPS}
         else:
-            joint = fit_law(table, own["law"])
+            joint = fit_law(table, own["law"], drag_n_s_m3=drag)
             fits = {gap: joint for gap in GAPS}
     except (TableError, FitError) as err:
         raise _problem(source, path, str(err), scene_name) from None
@@ -247,7 +277,19 @@ def calibrated_config(section: Mapping[str, Any], scene: Mapping[str, Any],
         stick_speed_rad_s=own["stick_speed_rad_s"], viscosity_from_law=False, gap_laws=laws)
     film = {k: own[k] for k in ("film_grains", "film_lead_in_strain", "film_max_gap_s")}
     return CalibratedRaftConfig(sectors=sectors, key=key, table=table, table_path=path,
-                                fits=fits, bingham=bingham, source=source, film=film)
+                                fits=fits, bingham=bingham, source=source, film=film,
+                                drag_n_s_m3=drag)
+
+
+def disk_drag_conductance_n_m_s(cell: RaftCell, drag_n_s_m3: float) -> np.ndarray:
+    """Per liquid bin, c 2 pi r^3 dr (N m s) of a drag c per area: each bin's radius and the
+    width it has in its gap's march."""
+    out = np.zeros(cell.n_bins)
+    for faces, index in cell.gaps.values():
+        widths = np.abs(np.diff(np.asarray(faces, dtype=float)))
+        out[np.asarray(index)] = drag_conductance_n_m_s(
+            drag_n_s_m3, cell.bin_centres_m[np.asarray(index)], widths)
+    return out
 
 
 class DemCalibratedRaft(BinghamRaft):
@@ -270,6 +312,11 @@ class DemCalibratedRaft(BinghamRaft):
                  liquid_period_s: float, seed: int = 0) -> None:
         super().__init__(config.bingham, cell, liquid_period_s)
         self.config = config  # duck-types BinghamRaftConfig (stick band, phi, diameter)
+        if config.drag_n_s_m3 > 0:  # the disks' drag replaces the liquid's traction G_j
+            # a new array: the cell's own G_j is the liquid's and stays as it is
+            self.tables = self.tables._replace(
+                conductance=disk_drag_conductance_n_m_s(cell, config.drag_n_s_m3))
+            self.compiled = CompiledRaft(advance_bingham, start_bingham, self.tables)
         outer = config.sectors["outer"]
         angles = config.table.run.get("sector_angle_rad", {})
         filmed_cfg = dataclasses.replace(  # the table's sector (its physics, fewer disks)
