@@ -247,8 +247,9 @@ def test_calibrated_scenes_share_the_face_value_scenes_key(phi: str) -> None:
     assert all(data[k] == face_data[k] for k in ("seed", "geometry", "liquid", "camera"))
     sectors, own = calibrated_sectors(data["raft"], face.raw, "calibrated")
     assert physics_key(sectors) == physics_key(face.raft.sectors)
-    assert own == {"stick_speed_rad_s": 1e-6, "law": "bingham", "law_per_gap": True,
-                   "film_grains": True, "film_lead_in_strain": 1.0, "film_max_gap_s": 0.05}
+    assert own == {"stick_speed_rad_s": 1e-6, "law": "bingham", "drag": "liquid",
+                   "law_per_gap": True, "film_grains": True, "film_lead_in_strain": 1.0,
+                   "film_max_gap_s": 0.05}
 
 
 def test_without_a_table_the_error_names_key_scene_and_command(tmp_path: Path,
