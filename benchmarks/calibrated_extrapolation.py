@@ -33,10 +33,14 @@ from results_io import save_result  # noqa: E402
 @click.argument("flow_curve", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--law", type=click.Choice(["bingham", "herschel-bulkley", "piecewise-linear"]),
               default="bingham", show_default=True)
+@click.option("--drag", type=click.Choice(["liquid", "dem"]), default="liquid",
+              show_default=True, help="the calibrated raft's drag key: dem fits and marches "
+              "the law with the disks' drag towards the Couette flow, as the sector ran")
 @click.option("--save/--no-save", "keep", default=False)
-def main(flow_curve: Path, law: str, keep: bool) -> None:
+def main(flow_curve: Path, law: str, drag: str, keep: bool) -> None:
     from granular_raft.instrument.flowcurve import spec as S
     from granular_raft.instrument.rafts.calibrated.fit import GapModel, fit_law
+    from granular_raft.instrument.rafts.calibrated.model import disk_drag_per_area_n_s_m3
     from granular_raft.instrument.rafts.calibrated.table import find_table, physics_key
     from granular_raft.instrument.rafts.dem.scene_io import load_dem_scene
 
@@ -66,9 +70,10 @@ def main(flow_curve: Path, law: str, keep: bool) -> None:
     table = find_table(key)
     if table is None:
         raise click.ClickException(f"no calibration table of {scene}'s physics (key {key})")
-    fit = fit_law(table, law, gaps=(gap,))
+    c = disk_drag_per_area_n_s_m3(cfg) if drag == "dem" else 0.0
+    fit = fit_law(table, law, gaps=(gap,), drag_n_s_m3=c)
     low, high = fit.rate_range_gamma_m_t_c
-    model = GapModel(r_move, r_fix)
+    model = GapModel(r_move, r_fix, drag_n_s_m3=c)
     click.echo(f"{scene}, {gap} gap; table {key}; {fit.describe()}")
     click.echo(f"{'gamma_m t_c':>11} {'DEM tau/sigma':>20} {'law tau/sigma':>14} "
                f"{'law - DEM':>18}")
@@ -86,7 +91,7 @@ def main(flow_curve: Path, law: str, keep: bool) -> None:
                    f"{point['difference_percent']:>+8.1f} % {point['difference_se']:>+5.1f} SE"
                    f"{'' if inside else '  (extrapolated)'}")
     if keep:
-        figures = {"scene": scene, "gap": gap, "table_key": key, "law": law,
+        figures = {"scene": scene, "gap": gap, "table_key": key, "law": law, "drag": drag,
                    "fit": fit.describe(), "table_rate_range": [low, high],
                    "flow_curve_file": flow_curve.name, "points": points}
         note = ("The calibrated rung's law (fitted to the table's points of this gap) against "

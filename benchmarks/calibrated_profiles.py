@@ -43,10 +43,15 @@ def flowing_width(s: np.ndarray, omega_over_wall: np.ndarray) -> float:
 @click.option("--law", type=click.Choice(["bingham", "herschel-bulkley", "piecewise-linear"]),
               default="bingham", show_default=True)
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--drag", type=click.Choice(["liquid", "dem"]), default="liquid",
+              show_default=True, help="the calibrated raft's drag key: dem fits and marches "
+              "the law with the disks' drag towards the Couette flow, as the sector ran")
 @click.option("--save/--no-save", "keep", default=False)
-def main(flow_curve: Path, law: str, plot_path: Path | None, keep: bool) -> None:
+def main(flow_curve: Path, law: str, plot_path: Path | None, drag: str,
+         keep: bool) -> None:
     from granular_raft.instrument.flowcurve import spec as S
     from granular_raft.instrument.rafts.calibrated.fit import GapModel, fit_law
+    from granular_raft.instrument.rafts.calibrated.model import disk_drag_per_area_n_s_m3
     from granular_raft.instrument.rafts.calibrated.table import find_table, physics_key
     from granular_raft.instrument.rafts.dem.scene_io import load_dem_scene
 
@@ -62,9 +67,10 @@ def main(flow_curve: Path, law: str, plot_path: Path | None, keep: bool) -> None
     table = find_table(physics_key(sectors))
     if table is None:
         raise click.ClickException(f"no calibration table of {scene}'s physics")
-    fit = fit_law(table, law, gaps=(gap,))
+    c = disk_drag_per_area_n_s_m3(cfg) if drag == "dem" else 0.0
+    fit = fit_law(table, law, gaps=(gap,), drag_n_s_m3=c)
     r_move, r_fix = S.moving_wall_radius_m(cfg), S.fixed_wall_radius_m(cfg)
-    model = GapModel(r_move, r_fix)
+    model = GapModel(r_move, r_fix, drag_n_s_m3=c)
     s_law = (np.arange(model.out.size) + 0.5) / model.out.size
     click.echo(f"{scene}, {gap} gap; {fit.describe()}")
     click.echo("gamma_m t_c   flowing width (gap widths) DEM / law   omega/Omega at s = "
@@ -104,7 +110,7 @@ def main(flow_curve: Path, law: str, plot_path: Path | None, keep: bool) -> None
         fig.savefig(plot_path, dpi=120)
         click.echo(f"wrote {plot_path}", err=True)
     if keep:
-        figures = {"scene": scene, "gap": gap, "law": law, "fit": fit.describe(),
+        figures = {"scene": scene, "gap": gap, "law": law, "drag": drag, "fit": fit.describe(),
                    "flow_curve_file": flow_curve.name, "flowing_threshold": FLOWING,
                    "shown_s": list(SHOWN_S), "points": rows}
         note = ("Velocity profiles omega(s)/Omega of the DEM sector and of its gap's fitted "
