@@ -4,7 +4,8 @@ Each task is single-threaded (numba's thread count 1 in the workers, ``DemRaft.t
 so that N workers keep N cores busy with independent sectors, which scales better than a
 team of threads on one sector. Workers are started by "spawn" (a fresh interpreter: numba's
 threads are not forked) and ignore SIGINT: on Ctrl-C only this process sees the interrupt,
-ends its workers (by their process ids) and re-raises, keeping what was stored. Tasks are
+ends its workers (by their process ids) and re-raises, keeping what was stored. If this
+process is killed outright, Linux ends the workers (die_with_parent). Tasks are
 submitted longest first (lowest rate), which balances the pool. Progress: every worker
 puts the work of each finished chunk (its strain over the task's rate: a strain unit at
 gamma_m t_c costs 1 / (gamma_m t_c) units, so that a bar of work shows time) into a queue
@@ -27,11 +28,31 @@ POLL_S = 0.5
 _QUEUE = None  # the progress queue, in a worker process
 
 
+PR_SET_PDEATHSIG, PR_GET_PDEATHSIG = 1, 2  # linux/prctl.h
+
+
+def die_with_parent() -> bool:
+    """Ask Linux to end this process when its parent dies (prctl PR_SET_PDEATHSIG, SIGTERM):
+    a parent killed outright (SIGKILL, or SIGTERM, which skips its clean-up) would otherwise
+    leave its workers computing on. False where the call is not available."""
+    import ctypes
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
 def _init_worker(progress_queue) -> None:
     global _QUEUE
     import numba
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()
     numba.set_num_threads(1)
     _QUEUE = progress_queue
 
