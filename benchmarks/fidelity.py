@@ -47,7 +47,9 @@ def main(files: tuple[Path, ...], rungs: tuple[str, ...], strain: float, keep: b
     if keep:
         note = ("Audit points: CSR at the face-value speeds, raft share = instrument - blank "
                 "over the same window (paired blocks). Face value's speed is its runs' sim "
-                "time over wall time (including the controller's settling).")
+                "time over wall time (including the controller's settling). Ramp: a calibrated "
+                "rung's CSS torque ramp reduced the paper's way against face value's line "
+                "from the rung's table (instrument/fidelity/ramp.py).")
         click.echo(f"wrote {save_result('fidelity', {'rungs': rows}, note)}", err=True)
 
 

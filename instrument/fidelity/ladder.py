@@ -20,6 +20,7 @@ import yaml
 
 from granular_raft.instrument.fidelity.audits import Audit
 from granular_raft.instrument.fidelity.csr import lockstep_speed, raft_share
+from granular_raft.instrument.fidelity.ramp import RampError, ramp_row
 
 DEFAULT_STRAIN = 4.0
 """Strain window of the audit points (``dem_rheometer.py face-value``'s default)."""
@@ -95,8 +96,10 @@ def face_value_row(audit: Audit) -> dict:
 
 
 def rung_row(rung: Rung, audit: Audit, strain: float = DEFAULT_STRAIN,
-             on_point: Callable[[str], None] | None = None) -> dict:
-    """A rung's row: its speed in lock-step and its raft share at every audit speed."""
+             on_point: Callable[[str], None] | None = None, ramp: bool = True) -> dict:
+    """A rung's row: its speed in lock-step, its raft share at every audit speed and, for a
+    rung with a calibration table (and ``ramp``), its torque ramp's tau_0 and eta_s against
+    face value's (ramp.py; None otherwise)."""
     with tempfile.TemporaryDirectory() as folder:
         scene = _scene_path(rung, Path(folder))
         checked = []
@@ -112,22 +115,55 @@ def rung_row(rung: Rung, audit: Audit, strain: float = DEFAULT_STRAIN,
         if on_point:
             on_point(f"{rung.name}: speed")
         speed = lockstep_speed(scene, audit.points[0].speed_rad_s)
+        ramped = None
+        if ramp:
+            if on_point:
+                on_point(f"{rung.name}: torque ramp")
+            ramped = _ramp(scene)
     return {"rung": rung.name, "scene": rung.label, "instrument_s_per_wall_s": speed,
             "max_rel_torque_error": max(abs(c["rel_error"]) for c in checked),
-            "audit": checked}
+            "audit": checked, "ramp": ramped}
+
+
+def _ramp(scene: Path | str) -> dict | None:
+    """The rung's ramp row, or None for a raft without a calibration table."""
+    from granular_raft.instrument.scenes.load import load_scene
+
+    loaded = load_scene(scene)
+    table = getattr(loaded.raft, "table", None)
+    if table is None:
+        return None
+    try:
+        return ramp_row(scene, table, loaded.geometry["cylinder_radius_m"],
+                        loaded.geometry["outer_gap_m"])
+    except RampError as exc:  # the rest of the row stands; the ramp says why it has no line
+        return {"error": str(exc)}
 
 
 def format_table(rows: list[dict]) -> str:
     """The rows as a plain-text table."""
     face = rows[0]["instrument_s_per_wall_s"]
-    lines = [f"{'rung':<26} {'inst s / wall s':>15} {'speed-up':>9} {'max |error|':>11}   "
-             "audit points (Omega: rung vs face value)"]
+    lines = [f"{'rung':<26} {'inst s / wall s':>15} {'speed-up':>9} {'max |error|':>11} "
+             f"{'ramp tau_0':>10} {'ramp eta_s':>10}   audit points (Omega: rung vs face value)"]
     for row in rows:
+        ramp = row.get("ramp")
+        ramp_cols = (f"{100 * ramp['tau_0_rel_error']:>+9.1f}% "
+                     f"{100 * ramp['eta_s_rel_error']:>+9.1f}%" if ramp and "error" not in ramp
+                     else f"{'error' if ramp else '-':>10} {'-':>10}")
         points = "; ".join(f"{c['speed_rad_s']:g} rad/s: {c['rung_n_m']:.4e} vs "
                            f"{c['face_value_n_m']:.4e} N m ({100 * c['rel_error']:+.1f} %, "
                            f"{c['difference_sigma']:+.1f} SE)" for c in row["audit"])
         lines.append(f"{row['rung']:<26} {row['instrument_s_per_wall_s']:>15.3g} "
                      f"{row['instrument_s_per_wall_s'] / face:>9.3g} "
-                     f"{100 * row['max_rel_torque_error']:>10.1f} %   {points}")
+                     f"{100 * row['max_rel_torque_error']:>10.1f} % {ramp_cols}   {points}")
     lines.append("scenes: " + "; ".join(f"{r['rung']} = {r['scene']}" for r in rows))
+    ramped = [r["ramp"] for r in rows if r.get("ramp") and "error" not in r["ramp"]]
+    if ramped:
+        line = ramped[0]["face_value"]
+        lines.append(f"ramp errors against face value's line from table {ramped[0]['table']}: "
+                     f"tau_0 = {line['tau_0_n_m']:.4e} +- {line['tau_0_se_n_m']:.1e} N/m, "
+                     f"eta_s = {line['eta_s_n_s_m']:.4e} +- {line['eta_s_se_n_s_m']:.1e} N s/m "
+                     "(the paper's reduction; docs/fidelity.md)")
+    lines += [f"{r['rung']}: ramp error: {r['ramp']['error']}" for r in rows
+              if r.get("ramp") and "error" in r["ramp"]]
     return "\n".join(lines)
