@@ -36,9 +36,11 @@ import yaml
 from results_io import save_result
 
 from granular_raft.instrument.fidelity.csr import (  # the audit's own measurement
+    AVERAGING_PERIOD_S,
     block_mean,
     steady_csr,
 )
+from granular_raft.instrument.fidelity.css import css_from_rest
 
 
 def save(name: str, command: str, figures: dict, note: str = "") -> None:
@@ -333,40 +335,17 @@ def wire(scene: str, keep: bool) -> None:
 @click.option("--seconds", default=0.3, show_default=True, help="sim s per torque")
 @click.option("--save/--no-save", "keep", default=False)
 def css(scene: str, torques: str, seconds: float, keep: bool) -> None:
-    """CSS from rest: Omega(t) and the angle, the raft's torque, per torque step."""
-    from granular_raft.instrument.emulator import Emulator
-
+    """CSS from rest: Omega(t) and the angle, the raft's torque, per torque step (the
+    fidelity ladder's CSS audit measurement, instrument/fidelity/css.py)."""
     runs = []
     for torque in (float(m) for m in torques.split(",")):
-        emu = Emulator(scene)
-        rheo = emu.rheometer
-        rheo.set_mode("CSS")
-        rheo.set_motor(True)
-        rheo.set_torque_setpoint(torque)
-        period = emu.raft.coupling_period_s
-        started = time.perf_counter()
-        rows = []
-        for _ in range(max(1, round(seconds / period))):
-            emu.process(period)
-            rows.append((emu.sim_time_s, rheo.true_speed_rad_s(), rheo.angle_rad(),
-                         sum(emu.raft.sector_torques_n_m.values())))
-        t, omega, angle, raft = (np.array(c) for c in zip(*rows, strict=True))
-        last = t >= t[-1] - 0.2 * seconds  # the last fifth of the step
-        run = {"torque_n_m": torque, "time_s": t.tolist(), "omega_rad_s": omega.tolist(),
-               "angle_rad": angle.tolist(), "raft_torque_n_m": raft.tolist(),
-               "peak_omega_rad_s": float(omega.max()),
-               "final_omega_rad_s": float(omega[last].mean()),
-               "final_angle_rad": float(angle[-1]),
-               "angle_rate_last_fifth_rad_s": float(np.polyfit(t[last], angle[last], 1)[0]),
-               "final_raft_torque_n_m": float(raft[last].mean()),
-               "wall_s": time.perf_counter() - started}
+        run = css_from_rest(scene, torque, seconds, AVERAGING_PERIOD_S)
         runs.append(run)
-        click.echo(f"M = {torque:.3g} N m: peak Omega {run['peak_omega_rad_s']:.3e} rad/s, "
-                   f"Omega over the last fifth {run['final_omega_rad_s']:.3e} rad/s, angle "
-                   f"{run['final_angle_rad']:.3e} rad (rate "
-                   f"{run['angle_rate_last_fifth_rad_s']:.3e} rad/s), raft torque "
-                   f"{run['final_raft_torque_n_m']:.3e} N m "
-                   f"({run['wall_s']:.0f} s wall)")
+        omega = np.array(run["omega_rad_s"])
+        click.echo(f"M = {torque:.3g} N m: peak Omega {omega.max():.3e} rad/s, Omega over the "
+                   f"last fifth {run['last_fifth_omega_rad_s']:.3e} +- "
+                   f"{run['last_fifth_omega_se_rad_s']:.1e} rad/s, angle "
+                   f"{run['final_angle_rad']:.3e} rad ({run['wall_s']:.0f} s wall)")
     if keep:
         save("dem-rheometer-css", f"python benchmarks/dem_rheometer.py css --scene {scene} "
              f"--torques {torques} --seconds {seconds}", {"runs": runs})

@@ -4,7 +4,7 @@ results file (benchmarks/results/*-fidelity.json). Asserts nothing::
     python benchmarks/fidelity.py [--face-value FILE ...] [--rung NAME=SCENE?k=v ...] [--save]
 
 The measurement itself is the package's (instrument/fidelity/; docs/fidelity.md); face-value
-audit points default to the shipped audit file.
+audit points default to the shipped audit files.
 """
 
 from __future__ import annotations
@@ -18,14 +18,12 @@ import click
 sys.path.insert(0, os.path.dirname(__file__))
 from results_io import save_result  # noqa: E402
 
-from granular_raft.instrument.fidelity.audits import read_audit, shipped_audits  # noqa: E402
+from granular_raft.instrument.fidelity.audits import read_audits, shipped_audits  # noqa: E402
 from granular_raft.instrument.fidelity.ladder import (  # noqa: E402
     DEFAULT_STRAIN,
-    default_rungs,
-    face_value_row,
     format_table,
+    ladder_rows,
     parse_rung,
-    rung_row,
 )
 
 
@@ -39,14 +37,15 @@ def main(files: tuple[Path, ...], rungs: tuple[str, ...], strain: float, keep: b
     from granular_raft.instrument import jit_cache
 
     jit_cache.refresh()
-    audit = read_audit(list(files) or shipped_audits())
-    rows = [face_value_row(audit)]
-    rows += [rung_row(r, audit, strain) for r in
-             ([parse_rung(s) for s in rungs] or default_rungs(audit))]
+    audits = read_audits(list(files) or shipped_audits())
+    rows = ladder_rows(audits, [parse_rung(s) for s in rungs] or None, strain,
+                       on_point=lambda what: click.echo(f"measuring {what}", err=True))
     click.echo(format_table(rows))
     if keep:
         note = ("Audit points: CSR at the face-value speeds, raft share = instrument - blank "
-                "over the same window (paired blocks). Face value's speed is its runs' sim "
+                "over the same window (paired blocks); CSS steps from rest at the face-value "
+                "torques, the rotor's speed over the last fifth and final angle (css.py). "
+                "Face value's speed is its runs' sim "
                 "time over wall time (including the controller's settling). Ramp: a calibrated "
                 "rung's CSS torque ramp reduced the paper's way against face value's line "
                 "from the rung's table (instrument/fidelity/ramp.py).")

@@ -24,7 +24,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from results_io import save_result  # noqa: E402
 
-from granular_raft.instrument.fidelity.audits import read_audit, shipped_audits  # noqa: E402
+from granular_raft.instrument.fidelity.audits import read_audits, shipped_audits  # noqa: E402
 from granular_raft.instrument.fidelity.csr import (  # noqa: E402
     AVERAGING_PERIOD_S,
     ROTOR_SETTLE_S,
@@ -61,7 +61,11 @@ def main(scene: str, keep: bool) -> None:
     from granular_raft.instrument.scenes.load import load_scene
 
     raft = load_scene(scene).raft
-    audit = read_audit(shipped_audits())
+    audited = scene.replace("raft-dem-calibrated-", "raft-dem-", 1)
+    audit = next((a for a in read_audits(shipped_audits()) if a.scene == audited and a.points),
+                 None)
+    if audit is None:
+        raise click.UsageError(f"no shipped CSR audit of {audited}")
     rows = []
     for p in audit.points:
         alone = 0.0

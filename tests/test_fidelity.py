@@ -13,6 +13,7 @@ from granular_raft.instrument.fidelity.audits import (
     AuditError,
     AuditPoint,
     read_audit,
+    read_audits,
     shipped_audits,
     write_audit,
 )
@@ -34,13 +35,19 @@ def test_rung_specs_parse_overrides_as_yaml_and_refuse_what_is_not_a_rung() -> N
             parse_rung(bad)
 
 
-def test_the_shipped_audit_is_the_face_value_benchmarks_figures() -> None:
-    files = sorted(RESULTS.glob("*-dem-rheometer-face-value.json"))
-    from_results = read_audit(files)
-    shipped = read_audit(shipped_audits())
-    assert shipped == from_results and shipped.scene == "raft-dem-0.75"
-    assert [p.speed_rad_s for p in shipped.points] == [1.0, 3.0]
-    assert 0 < shipped.instrument_s_per_wall_s < 1e-2  # face value: far slower than real time
+def test_the_shipped_audits_are_the_face_value_benchmarks_figures() -> None:
+    """Each shipped audit holds its scene's CSR and CSS results files' figures exactly."""
+    results = read_audits(sorted(RESULTS.glob("*-dem-rheometer-face-value.json"))
+                          + sorted(RESULTS.glob("*-dem-rheometer-css.json")))
+    shipped = read_audits(shipped_audits())
+    assert {a.scene for a in shipped} <= {a.scene for a in results}
+    by_scene = {a.scene: a for a in results}
+    for audit in shipped:
+        assert audit == by_scene[audit.scene]
+        assert 0 < audit.instrument_s_per_wall_s < 1e-2  # face value: far slower than real time
+    first = next(a for a in shipped if a.scene == "raft-dem-0.75")
+    assert [p.speed_rad_s for p in first.points] == [1.0, 3.0]
+    assert [p.torque_n_m for p in first.css_points] == [5e-7, 8e-6]
 
 
 def test_audit_files_of_two_scenes_or_of_no_points_are_refused(tmp_path: Path) -> None:
