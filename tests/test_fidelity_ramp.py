@@ -76,4 +76,4 @@ def test_a_calibrated_rungs_ramp_gives_back_its_tables_line() -> None:
 def test_a_step_that_never_settles_names_the_step(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(ramp, "HOLD_TIMEOUT_S", 3.0)
     with pytest.raises(RampError, match=r"blank at 1 rad/s: not steady after 3 s"):
-        ramp._csr_torque("blank", 1.0)
+        ramp.steady_csr_torque("blank", 1.0)

@@ -75,7 +75,8 @@ def default_rungs(audit: Audit) -> list[Rung]:
                                                  "law_per_gap": False})]
 
 
-def _scene_path(rung: Rung, folder: Path) -> Path | str:
+def scene_path(rung: Rung, folder: Path) -> Path | str:
+    """The rung's scene: its name, or a scene file in ``folder`` with the overrides."""
     if not rung.overrides:
         return rung.scene
     from granular_raft.instrument.scenes.load import load_scene
@@ -152,7 +153,7 @@ def rung_row(rung: Rung, audit: Audit, strain: float = DEFAULT_STRAIN,
             on_point(f"{rung.name}{what}")
 
     with tempfile.TemporaryDirectory() as folder:
-        scene = _scene_path(rung, Path(folder))
+        scene = scene_path(rung, Path(folder))
         checked = []
         for p in audit.points:
             say(f" at {p.speed_rad_s:g} rad/s")

@@ -119,7 +119,7 @@ def _steady(emu, column: int, what: str) -> float:
             raise RampError(f"{what}: not steady after {HOLD_TIMEOUT_S:g} s of sim time")
 
 
-def _csr_torque(scene: Path | str, speed_rad_s: float) -> float:
+def steady_csr_torque(scene: Path | str, speed_rad_s: float) -> float:
     """Steady torque (N m) of ``scene`` in controlled rate at ``speed_rad_s``."""
     from granular_raft.instrument.emulator import Emulator
 
@@ -146,11 +146,11 @@ def ramp_line(scene: Path | str, face_value: BinghamLine, speeds_rad_s: np.ndarr
     steps = []
     for target in targets:
         torque = (area * face_value.stress_n_m(radius_m * target / gap_m)
-                  + _csr_torque(blank, float(target)))
+                  + steady_csr_torque(blank, float(target)))
         rheo.set_torque_setpoint(float(torque))
         omega = _steady(emu, 2, f"{scene} at {torque:.4g} N m")
         steps.append({"torque_n_m": float(torque), "omega_inf_rad_s": omega,
-                      "blank_n_m": _csr_torque(blank, omega)})
+                      "blank_n_m": steady_csr_torque(blank, omega)})
     rates = np.array([radius_m * s["omega_inf_rad_s"] / gap_m for s in steps])
     stress = np.array([(s["torque_n_m"] - s["blank_n_m"]) / area for s in steps])
     return fit_line(rates, stress), steps
