@@ -13,10 +13,28 @@ from pathlib import Path
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
+def reference_seconds() -> float:
+    """Best of three of one fixed single-threaded workload (sorting 10^6 seeded floats): two
+    files' figures compare across hosts or days only as far as this figure agrees (a shared
+    host's speed changes by a factor of 2 from one day to the next)."""
+    import time
+
+    import numpy as np
+
+    values = np.random.default_rng(0).random(1_000_000)
+    best = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        np.sort(values)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
 def machine() -> dict:
     """What the figures depend on besides the code."""
     return {"cpus": os.cpu_count(), "python": platform.python_version(),
-            "machine": platform.machine(), "load_average": list(os.getloadavg())}
+            "machine": platform.machine(), "load_average": list(os.getloadavg()),
+            "reference_sort_s": reference_seconds()}
 
 
 def save_result(name: str, figures: dict, note: str, command: str | None = None) -> Path:
