@@ -12,7 +12,12 @@ from pathlib import Path
 
 import click
 
-from granular_raft.instrument.fidelity.audits import read_audits, shipped_audits, write_audit
+from granular_raft.instrument.fidelity.audits import (
+    AuditError,
+    read_audits,
+    shipped_audits,
+    write_audit,
+)
 
 
 @click.command()
@@ -21,7 +26,11 @@ from granular_raft.instrument.fidelity.audits import read_audits, shipped_audits
 def main(files: tuple[Path, ...]) -> None:
     shipped = {p.stem: p for p in shipped_audits()}
     folder = Path(__file__).resolve().parents[1] / "instrument" / "fidelity" / "audits"
-    for audit in read_audits(list(files)):
+    try:
+        audits = read_audits(list(files))
+    except AuditError as exc:
+        raise click.UsageError(str(exc)) from None
+    for audit in audits:
         earlier = [shipped[audit.scene]] if audit.scene in shipped else []
         merged = next(a for a in read_audits(earlier + list(files)) if a.scene == audit.scene)
         path = write_audit(merged, folder / f"{audit.scene}.json")
