@@ -4,7 +4,7 @@ Reads ``rheo sim dem`` files; prints figures, asserts nothing::
 
     rheo sim dem raft-dem-0.76 --time 0.05 --wall-speed 2.146 --out r1e-2.h5 --samples 400
     rheo sim dem raft-dem-0.76 --time 0.1 --wall-speed 0.644 --out r3e-3.h5 --samples 400
-    rheo sim dem raft-dem-0.76 --time 0.21 --wall-speed 0.02146 --out r1e-4.h5 --samples 400
+    rheo sim dem raft-dem-0.76 --time 2.1 --wall-speed 0.02146 --out r1e-4.h5 --samples 2000
     python benchmarks/dem_startup.py r1e-2.h5 r3e-3.h5 r1e-4.h5 [--save]
 
 (wall speeds for gamma_m t_c = 1e-2, 3e-3, 1e-4 in the outer gap; add --threads 2 on two
