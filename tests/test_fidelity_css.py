@@ -31,13 +31,13 @@ def test_the_summary_is_the_last_fifths_block_mean_and_the_final_angle() -> None
     """Omega = 2 t on 100 samples of 0.01 s: the last fifth (t = 0.81 .. 1.0) has mean 1.81;
     its five block means rise by 0.08 each, so the SE is 0.08 sqrt(2.5) / sqrt(5)."""
     t = np.arange(1, 101) * 0.01
-    summary = css_summary(t, 2 * t, t**2)
+    summary = css_summary(2 * t, t**2)
     assert summary["last_fifth_omega_rad_s"] == pytest.approx(1.81)
     assert summary["last_fifth_omega_se_rad_s"] == pytest.approx(
         0.08 * math.sqrt(2.5) / math.sqrt(5), rel=1e-9)
     assert summary["final_angle_rad"] == pytest.approx(1.0)
     with pytest.raises(ValueError, match="at least 5 samples"):
-        css_summary(t[:10], t[:10], t[:10])
+        css_summary(t[:10], t[:10])
 
 
 def _results_file(path: Path, scene: str, run: dict) -> Path:

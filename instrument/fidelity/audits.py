@@ -99,7 +99,7 @@ def _from_results(data: dict) -> tuple[str, list[AuditPoint], list[CssAuditPoint
         seconds = float(command.split("--seconds ")[1].split()[0])
         css_points.append(CssAuditPoint(
             float(run["torque_n_m"]), seconds,
-            **css_summary(run["time_s"], run["omega_rad_s"], run["angle_rad"]),
+            **css_summary(run["omega_rad_s"], run["angle_rad"]),
             sim_s=float(run["time_s"][-1]), wall_s=float(run["wall_s"]),
             measured=str(data.get("date", "")), command=command))
     for p in data["figures"].get("speeds", ()):

@@ -27,10 +27,9 @@ LAST_FIFTH_BLOCKS = 5
 """Block means over the last fifth of the step."""
 
 
-def css_summary(time_s: np.ndarray, omega_rad_s: np.ndarray,
-                angle_rad: np.ndarray) -> dict[str, float]:
-    """Speed over the last fifth of a step's samples (mean, SE) and the final angle
-    (``time_s`` is the samples' times; they are taken as evenly spaced)."""
+def css_summary(omega_rad_s: np.ndarray, angle_rad: np.ndarray) -> dict[str, float]:
+    """Speed over the last fifth of a step's evenly spaced samples (mean, SE) and the final
+    angle."""
     omega = np.asarray(omega_rad_s, float)
     last = omega[-(omega.size // 5):] if omega.size >= 5 else omega[:0]
     if last.size < LAST_FIFTH_BLOCKS:
@@ -66,5 +65,5 @@ def css_from_rest(scene: Path | str, torque_n_m: float, seconds: float = CSS_SEC
     t, omega, angle, raft = (np.array(c) for c in zip(*rows, strict=True))
     return {"torque_n_m": torque_n_m, "seconds": seconds, "time_s": t.tolist(),
             "omega_rad_s": omega.tolist(), "angle_rad": angle.tolist(),
-            "raft_torque_n_m": raft.tolist(), **css_summary(t, omega, angle),
+            "raft_torque_n_m": raft.tolist(), **css_summary(omega, angle),
             "sim_s": emu.sim_time_s, "wall_s": time.perf_counter() - started}

@@ -135,10 +135,18 @@ def _check_css(scene: Path | str, p: CssAuditPoint) -> dict:
             "face_value_omega_rad_s": p.last_fifth_omega_rad_s,
             "face_value_omega_se_rad_s": p.last_fifth_omega_se_rad_s,
             "rung_omega_rad_s": omega, "rung_omega_se_rad_s": omega_se,
-            "omega_rel_error": diff / p.last_fifth_omega_rad_s,
+            "omega_rel_error": _relative(diff, p.last_fifth_omega_rad_s),
             "omega_difference_sigma": diff / spread if spread > 0 else math.inf,
             "face_value_angle_rad": p.final_angle_rad, "rung_angle_rad": run["final_angle_rad"],
-            "angle_rel_error": run["final_angle_rad"] / p.final_angle_rad - 1.0}
+            "angle_rel_error": _relative(run["final_angle_rad"] - p.final_angle_rad,
+                                         p.final_angle_rad)}
+
+
+def _relative(difference: float, reference: float) -> float:
+    """difference / reference; a face value at rest gives 0 if the rung is too, else inf."""
+    if reference != 0.0:
+        return difference / reference
+    return 0.0 if difference == 0.0 else math.copysign(math.inf, difference)
 
 
 def rung_row(rung: Rung, audit: Audit, strain: float = DEFAULT_STRAIN,
